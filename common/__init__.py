@@ -1,0 +1,1 @@
+"""Shared plumbing for both daemons: configuration loading, logging, CLI dispatch, files."""

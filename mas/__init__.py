@@ -1,0 +1,1 @@
+"""MAS: the robot's daemon (perception, terrain model, drivers, local safety)."""

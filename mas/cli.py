@@ -1,0 +1,20 @@
+"""The ``mas`` executable: a thin dispatcher over lazily imported subcommands."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+
+from common.cli import dispatch
+
+COMMANDS: dict[str, tuple[str, str]] = {}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return dispatch(
+        "mas", "Mobile agent system: the robot-side daemon and its tools.", COMMANDS, argv
+    )
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""``mas`` subcommands, one module each (see common.cli)."""

@@ -1,0 +1,30 @@
+"""The MAS configuration file (TOML), validated into typed sections."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from common.config import load_config
+from vehicle import VehicleParams
+
+
+@dataclass(frozen=True)
+class MasLinkConfig:
+    listen: str = field(default="0.0.0.0:47800", metadata={"help": "HOST:PORT the MAS listens on"})
+    key_file: str = field(
+        default="/etc/turnover-guard/link.key",
+        metadata={"help": "pre-shared 32-byte key, mode 0600"},
+    )
+    cycle_period_s: float = field(default=0.1, metadata={"gt": 0.005, "le": 1.0, "help": "T_s"})
+
+
+@dataclass(frozen=True)
+class MasConfig:
+    vehicle: VehicleParams = field(default_factory=VehicleParams)
+    link: MasLinkConfig = field(default_factory=MasLinkConfig)
+
+
+def load_mas_config(path: str | Path | None) -> MasConfig:
+    """The config at ``path``, or the built-in defaults when no file is given."""
+    return MasConfig() if path is None else load_config(MasConfig, path)

@@ -1,0 +1,1 @@
+"""RCS: the operator's daemon (supervisor, haptics, joystick input, console)."""

@@ -1,0 +1,22 @@
+"""The ``rcs`` executable: a thin dispatcher over lazily imported subcommands."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+
+from common.cli import dispatch
+
+COMMANDS: dict[str, tuple[str, str]] = {
+    "bounds": ("rcs.commands.bounds", "what-if: turnover bounds at one attitude and speed"),
+}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return dispatch(
+        "rcs", "Remote control station for turnover-safe teleoperation.", COMMANDS, argv
+    )
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""``rcs`` subcommands, one module each (see common.cli)."""

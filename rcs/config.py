@@ -1,0 +1,30 @@
+"""The RCS configuration file (TOML), validated into typed sections."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from common.config import load_config
+from vehicle import VehicleParams
+
+
+@dataclass(frozen=True)
+class RcsLinkConfig:
+    peer: str = field(default="127.0.0.1:47800", metadata={"help": "the MAS's HOST:PORT"})
+    key_file: str = field(
+        default="/etc/turnover-guard/link.key",
+        metadata={"help": "pre-shared 32-byte key, mode 0600"},
+    )
+    cycle_period_s: float = field(default=0.1, metadata={"gt": 0.005, "le": 1.0, "help": "T_s"})
+
+
+@dataclass(frozen=True)
+class RcsConfig:
+    vehicle: VehicleParams = field(default_factory=VehicleParams)
+    link: RcsLinkConfig = field(default_factory=RcsLinkConfig)
+
+
+def load_rcs_config(path: str | Path | None) -> RcsConfig:
+    """The config at ``path``, or the built-in defaults when no file is given."""
+    return RcsConfig() if path is None else load_config(RcsConfig, path)

@@ -1,0 +1,21 @@
+"""The sans-IO core never imports I/O libraries (DESIGN.md §2)."""
+
+import subprocess
+import sys
+
+# Pure packages and modules: extend this list as cores land.
+CORE_MODULES = ["vehicle", "vehicle.pose", "vehicle.prediction", "common.config"]
+FORBIDDEN = ["asyncio", "socket", "serial", "cv2", "evdev", "selectors"]
+
+
+def test_core_imports_no_io():
+    """Importing the core modules in a fresh interpreter loads none of the I/O libraries."""
+    code = (
+        "import sys\n"
+        f"for m in {CORE_MODULES!r}: __import__(m)\n"
+        f"print(','.join(m for m in {FORBIDDEN!r} if m in sys.modules))\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    ).stdout.strip()
+    assert out == "", f"core modules pulled in: {out}"
