@@ -4,7 +4,17 @@ import subprocess
 import sys
 
 # Pure packages and modules: extend this list as cores land.
-CORE_MODULES = ["vehicle", "vehicle.pose", "vehicle.prediction", "common.config"]
+CORE_MODULES = [
+    "vehicle",
+    "vehicle.pose",
+    "vehicle.prediction",
+    "vehicle.frames",
+    "common.config",
+    "mas.perception.geometry",
+    "sim.heightmap",
+    "sim.laser_raycast",
+    "rcs.input.script",
+]
 FORBIDDEN = ["asyncio", "socket", "serial", "cv2", "evdev", "selectors"]
 
 

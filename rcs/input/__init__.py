@@ -1,0 +1,1 @@
+"""Operator input: evdev joystick, keyboard, and scripted operator (headless runs)."""
