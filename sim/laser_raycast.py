@@ -38,7 +38,8 @@ class LaserFan:
         across = across / np.linalg.norm(across)
         half = math.radians(self.fan_deg) / 2.0
         ang = np.linspace(-half, half, self.rays)
-        return np.cos(ang)[:, None] * c + np.sin(ang)[:, None] * across
+        out: FloatArray = np.cos(ang)[:, None] * c + np.sin(ang)[:, None] * across
+        return out
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,8 @@ def rotation(roll_rad: float, pitch_rad: float, yaw_rad: float = 0.0) -> FloatAr
     rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
     ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
     rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
-    return rz @ ry @ rx
+    out: FloatArray = rz @ ry @ rx
+    return out
 
 
 def roll_pitch_from_rotation(r: FloatArray) -> tuple[float, float]:
