@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from common.config import load_config
+from mas.motors.config import MotorsConfig
 from vehicle import VehicleParams
 
 
@@ -23,6 +24,7 @@ class MasLinkConfig:
 class MasConfig:
     vehicle: VehicleParams = field(default_factory=VehicleParams)
     link: MasLinkConfig = field(default_factory=MasLinkConfig)
+    motors: MotorsConfig = field(default_factory=MotorsConfig)
 
 
 def load_mas_config(path: str | Path | None) -> MasConfig:

@@ -14,6 +14,11 @@ CORE_MODULES = [
     "sim.heightmap",
     "sim.laser_raycast",
     "rcs.input.script",
+    "mas.motors",
+    "mas.motors.codec",
+    "mas.motors.kinematics",
+    "mas.motors.config",
+    "sim.emulators.roboteq_model",
 ]
 FORBIDDEN = ["asyncio", "socket", "serial", "cv2", "evdev", "selectors"]
 
