@@ -7,7 +7,9 @@ from collections.abc import Sequence
 
 from common.cli import dispatch
 
-COMMANDS: dict[str, tuple[str, str]] = {}
+COMMANDS: dict[str, tuple[str, str]] = {
+    "motors": ("mas.commands.motors", "check the track motor controller (read-only)"),
+}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
