@@ -32,3 +32,26 @@ def test_inconsistent_watchdog_config(tmp_path: Path, capsys: pytest.CaptureFixt
     cfg.write_text("[motors]\ncontroller_watchdog_ms = 200\n")
     assert main(["motors", "--config", str(cfg), "--emulate", "--log-level", "error"]) == 2
     assert "controller_watchdog_ms" in capsys.readouterr().err
+
+
+def test_spin_each_track(capsys: pytest.CaptureFixture[str]) -> None:
+    """--spin turns the left then the right track alone (emulator readback), ending at zero."""
+    args = ["motors", "--emulate", "--json", "--spin", "150", "--seconds", "0.3"]
+    assert main([*args, "--tracks-lifted", "--log-level", "error"]) == 0
+    spins = json.loads(capsys.readouterr().out)["spin"]
+    assert [(s["track"], s["channel"]) for s in spins] == [("left", 1), ("right", 2)]
+    assert spins[0]["measured_rpm"] == [150.0, 0.0] and spins[1]["measured_rpm"] == [0.0, 150.0]
+
+
+@pytest.mark.parametrize(
+    "extra",
+    [
+        ["--spin", "150"],
+        ["--spin", "5000", "--tracks-lifted"],
+        ["--spin", "nan", "--tracks-lifted"],
+    ],
+)
+def test_spin_guards(extra: list[str], capsys: pytest.CaptureFixture[str]) -> None:
+    """--spin needs --tracks-lifted and a small finite RPM; otherwise exit 2 before connecting."""
+    assert main(["motors", "--emulate", *extra]) == 2
+    assert "--spin" in capsys.readouterr().err
