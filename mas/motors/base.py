@@ -116,6 +116,16 @@ class MotorDriver(abc.ABC):
     async def release_emergency_stop(self) -> bool:
         """Release the emergency stop (an explicit operator action, never automatic)."""
 
+    async def command_and_read(
+        self, left_rpm: float, right_rpm: float
+    ) -> tuple[bool, tuple[float, float] | None]:
+        """One control cycle: command both motors and read the measured speeds.
+
+        Backends may do both in one exchange (the RoboteQ driver writes the two ``!S`` and the
+        ``?S`` together). Returns (acknowledged, measured or None)."""
+        ok = await self.set_speeds(left_rpm, right_rpm)
+        return ok, await self.read_speeds()
+
     async def reconnect(self) -> None:
         """Close and open again: the explicit way out of a fault. Raises MotorError."""
         await self.close()

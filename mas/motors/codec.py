@@ -38,6 +38,7 @@ ECHO_OFF = b"^ECHOF 1\r"
 ECHO_ON = b"^ECHOF 0\r"
 
 POWER_LIMIT = 1000  # !G range is -1000..1000
+SPEED_LIMIT = 65535  # !S range in RPM
 WATCHDOG_MAX_MS = 65000
 RAMP_MAX = 500000  # MAC/MDEC range, 0.1 RPM/s
 MAX_LINE = 256  # longest reply we accept before treating the line as garbage
@@ -77,7 +78,7 @@ def _integer(value: float, name: str, lo: int, hi: int) -> int:
 
 def speed_command(channel: int, rpm: float) -> bytes:
     """``!S cc nn``: closed-loop speed in RPM (rounded to a whole RPM)."""
-    n = _integer(rpm, "speed", -65535, 65535)
+    n = _integer(rpm, "speed", -SPEED_LIMIT, SPEED_LIMIT)
     return f"!S {_channel(channel)} {n}\r".encode("ascii")
 
 

@@ -210,6 +210,8 @@ class RoboteqDriver(MotorDriver):
     async def open(self) -> None:
         if self._state is MotorState.READY:
             return
+        if self._transport is not None:  # faulted but still open: start from a clean port
+            await self._close_transport()
         loop = asyncio.get_running_loop()
         self._arrived = asyncio.Event()
         self._lock = asyncio.Lock()
@@ -408,7 +410,8 @@ class RoboteqDriver(MotorDriver):
     def _clamp(self, rpm: float) -> float:
         if not math.isfinite(rpm):
             return 0.0
-        return float(round(max(-self._max_rpm, min(self._max_rpm, rpm))))
+        limit = min(self._max_rpm, codec.SPEED_LIMIT)
+        return float(round(max(-limit, min(limit, rpm))))
 
     async def _command(
         self,
@@ -447,15 +450,28 @@ class RoboteqDriver(MotorDriver):
 
     async def read_speeds(self) -> tuple[float, float] | None:
         replies = await self._exchange(codec.QUERY_SPEEDS, ("S",))
-        if replies is None:
-            return None
+        return None if replies is None else self._speeds(replies[0])
+
+    def _speeds(self, reply: Reply) -> tuple[float, float] | None:
         try:
-            values = replies[0].int_fields()
+            values = reply.int_fields()
             left, right = (float(values[ch - 1]) for ch in self._channels)
         except (ValueError, IndexError):
-            self._failure(codec.QUERY_SPEEDS, f"malformed answer {replies[0].text!r}")
+            self._failure(codec.QUERY_SPEEDS, f"malformed answer {reply.text!r}")
             return None
         return left, right
+
+    async def command_and_read(
+        self, left_rpm: float, right_rpm: float
+    ) -> tuple[bool, tuple[float, float] | None]:
+        """``!S``, ``!S`` and ``?S`` in one write: one round trip per control cycle."""
+        left, right = self._clamp(left_rpm), self._clamp(right_rpm)
+        replies = await self._exchange(
+            self._frames(left, right) + codec.QUERY_SPEEDS, (ACK, ACK, "S"), command=(left, right)
+        )
+        if replies is None:
+            return False, None
+        return True, self._speeds(replies[2])
 
     async def read_faults(self) -> FaultFlags | None:
         replies = await self._exchange(codec.QUERY_FAULTS, ("FF",))

@@ -83,6 +83,24 @@ async def test_speeds_round_trip_with_and_without_echo(
     assert emu.model.commanded_rpm == (0.0, 0.0)  # close commands zero
 
 
+async def test_command_and_read_in_one_write(emu: PtyMotorController) -> None:
+    """command_and_read sends both speeds and the ?S query in one write and returns both."""
+    drv = make_driver(emu.port, accel_tenths=500000)
+    await drv.open()
+    try:
+        ok, measured = await drv.command_and_read(300.0, -300.0)
+        assert ok and measured is not None
+        assert b"!S 1 300\r!S 2 -300\r?S\r" in bytes(emu.received_log)
+        for _ in range(100):
+            ok, measured = await drv.command_and_read(300.0, -300.0)
+            if measured == (300.0, -300.0):
+                break
+            await asyncio.sleep(0.01)
+        assert ok and measured == (300.0, -300.0)
+    finally:
+        await drv.close()
+
+
 async def test_open_loop_mode_sends_power_levels(emu: PtyMotorController) -> None:
     """In open_loop mode RPM is sent as !G relative to max_rpm."""
     drv = make_driver(emu.port, command_mode="open_loop", max_rpm=3000.0)

@@ -35,6 +35,8 @@ async def test_sink_receives_track_speeds() -> None:
     assert got[0] == (1.0, 0.0, 0.0)  # open commands zero
     assert got[1][0] == 2.0 and got[1][1:] == pytest.approx((0.5, 0.5))
     assert await drv.read_speeds() == pytest.approx((cmd.left_rpm, cmd.right_rpm))
+    ok, measured = await drv.command_and_read(0.0, 0.0)  # the interface's default pairing
+    assert ok and measured == (0.0, 0.0) and got[-1][1:] == (0.0, 0.0)
 
 
 async def test_readback_from_simulator() -> None:
