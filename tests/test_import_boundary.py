@@ -14,6 +14,16 @@ CORE_MODULES = [
     "sim.heightmap",
     "sim.laser_raycast",
     "rcs.input.script",
+    "protocol.messages",
+    "protocol.errors",
+    "protocol.auth",
+    "protocol.codec",
+    "protocol.wiresize",
+    "protocol.events",
+    "protocol.stats",
+    "protocol.link",
+    "protocol.faults",
+    "protocol.virtualnet",
 ]
 FORBIDDEN = ["asyncio", "socket", "serial", "cv2", "evdev", "selectors"]
 
