@@ -13,15 +13,20 @@ Tests and the virtual-time runner use it to run the real link code without a clo
 from __future__ import annotations
 
 import heapq
-from typing import Final
+from typing import Final, Protocol
 
 from protocol.events import Address, Event
-from protocol.faults import FaultModel
 from protocol.link import Link
 
 CLIENT_ADDR: Final[Address] = ("10.0.0.2", 40000)
 SERVER_ADDR: Final[Address] = ("10.0.0.1", 47800)
 _MAX_STEPS_AT_ONE_TIME: Final = 100_000
+
+
+class Impairment(Protocol):
+    """What carries one direction: protocol.faults.FaultModel, or a test's scripted fake."""
+
+    def process(self, datagram: bytes, now: float) -> list[tuple[float, bytes]]: ...
 
 
 def drain(link: Link) -> list[Event]:
@@ -38,8 +43,8 @@ class VirtualNetwork:
         client: Link,
         server: Link,
         *,
-        c2s: FaultModel | None = None,
-        s2c: FaultModel | None = None,
+        c2s: Impairment | None = None,
+        s2c: Impairment | None = None,
         client_addr: Address = CLIENT_ADDR,
         server_addr: Address = SERVER_ADDR,
         start_s: float = 0.0,
