@@ -38,6 +38,7 @@ HEADER: Final = struct.Struct(">BBIQ")
 HEADER_LEN: Final = HEADER.size
 OVERHEAD: Final = HEADER_LEN + auth.TAG_LEN
 MAX_BODY: Final = MAX_DATAGRAM - OVERHEAD
+_TYPES: Final = {int(t): t for t in MsgType}
 
 __all__ = [
     "ANGLE_LSB_RAD",
@@ -103,10 +104,9 @@ def parse_header(datagram: bytes) -> tuple[MsgType, int, int]:
     version, type_code, session_id, counter = HEADER.unpack_from(datagram)
     if version != VERSION:
         raise _fail(RejectReason.BAD_VERSION, f"version {version}")
-    try:
-        msg_type = MsgType(type_code)
-    except ValueError:
-        raise _fail(RejectReason.UNKNOWN_TYPE, f"type {type_code}") from None
+    msg_type = _TYPES.get(type_code)
+    if msg_type is None:
+        raise _fail(RejectReason.UNKNOWN_TYPE, f"type {type_code}")
     return msg_type, session_id, counter
 
 

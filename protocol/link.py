@@ -114,6 +114,15 @@ class LinkConfig:
     def lost_after_s(self) -> float:
         return self.lost_after_cycles * self.cycle_period_s
 
+    @classmethod
+    def for_cycle(cls, cycle_period_s: float, lost_after_cycles: int = 10) -> LinkConfig:
+        """The usual config for a daemon's ``[link]`` section: heartbeats every T_s."""
+        return cls(
+            cycle_period_s=cycle_period_s,
+            lost_after_cycles=lost_after_cycles,
+            heartbeat_interval_s=cycle_period_s,
+        )
+
 
 class _Session:
     """One session's keys and per-direction state, on one side."""

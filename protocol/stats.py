@@ -68,3 +68,19 @@ class LinkStats:
         d = asdict(self)
         d["rejected_total"] = self.rejected_total
         return d
+
+    def report(self) -> dict[str, Any]:
+        """The ``link`` object of the demo report (DESIGN.md §6), plus the per-reason breakdown
+        the MAS report carries as ``packets_rejected``."""
+
+        def ms(s: float | None) -> float | None:
+            return None if s is None else round(s * 1000, 3)
+
+        return {
+            "rtt_ms_p50": ms(self.rtt_p50_s),
+            "rtt_ms_p99": ms(self.rtt_p99_s),
+            "sent": self.sent,
+            "received": self.received,
+            "rejected": self.rejected_total,
+            "packets_rejected": dict(sorted(self.rejected.items())),
+        }

@@ -17,6 +17,14 @@ class RcsLinkConfig:
         metadata={"help": "pre-shared 32-byte key, mode 0600"},
     )
     cycle_period_s: float = field(default=0.1, metadata={"gt": 0.005, "le": 1.0, "help": "T_s"})
+    lost_after_cycles: int = field(
+        default=10,
+        metadata={
+            "ge": 2,
+            "le": 1000,
+            "help": "link lost after this many T_s without a valid datagram",
+        },
+    )
 
 
 @dataclass(frozen=True)
