@@ -87,17 +87,18 @@ def load_key(path: str | Path) -> bytes:
                 f"key file {p} is accessible by group or others (mode {mode:04o}); "
                 f"fix: chmod 600 {p}"
             )
-        raw = os.read(fd, 4 * KEY_BYTES + 1)
+        size = st.st_size
+        raw = os.read(fd, 4 * KEY_BYTES + 1)  # enough for hex with whitespace; never the rest
     finally:
         os.close(fd)
-    return _parse(raw, p)
+    return _parse(raw, size, p)
 
 
-def _parse(raw: bytes, p: Path) -> bytes:
+def _parse(raw: bytes, size: int, p: Path) -> bytes:
     text = raw.strip()
     if len(text) == 2 * KEY_BYTES and set(text) <= _HEX:
         return bytes.fromhex(text.decode("ascii"))
-    if len(raw) == KEY_BYTES:
+    if len(raw) == KEY_BYTES == size:
         if set(raw) <= _HEX:  # 32 hex digits: a 16-byte key written as hex, too short
             raise KeyFileError(
                 f"key file {p} holds 32 hex digits (16 bytes); a link key is 64 hex digits "
@@ -105,6 +106,6 @@ def _parse(raw: bytes, p: Path) -> bytes:
             )
         return raw
     raise KeyFileError(
-        f"key file {p} is not a 32-byte key ({len(raw)} bytes; expected 64 hex digits or "
+        f"key file {p} is not a 32-byte key ({size} bytes; expected 64 hex digits or "
         f"32 raw bytes); make a new one with: rcs keygen --force {p}"
     )

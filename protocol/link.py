@@ -34,12 +34,13 @@ import hmac
 import os
 from collections import Counter, deque
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from enum import Enum
 from typing import Any, Final, cast
 
 from protocol import auth
 from protocol.codec import HEADER_LEN, decode_body, encode_datagram, parse_header
+from protocol.config import LinkConfig
 from protocol.errors import DecodeError, ProtocolUsageError, RejectReason
 from protocol.events import Address, Connected, ConnectionLost, Event, MessageReceived
 from protocol.messages import (
@@ -57,7 +58,10 @@ from protocol.messages import (
     MsgType,
     ServerHello,
 )
+from protocol.session import Pending, Session
 from protocol.stats import LinkStats, RttEstimator
+
+__all__ = ["APP_TYPES", "Link", "LinkConfig", "LinkState", "Role"]
 
 APP_TYPES: Final = frozenset({MsgType.TELEMETRY, MsgType.COMMAND, MsgType.ESTOP})
 MAX_PENDING: Final = 4  # server: concurrent half-open handshakes kept
@@ -77,91 +81,6 @@ class LinkState(Enum):
     ESTABLISHED = "established"
     LOST = "lost"
     CLOSED = "closed"
-
-
-@dataclass(frozen=True)
-class LinkConfig:
-    """Timing of the link. ``lost_after_s`` = ``lost_after_cycles`` x ``cycle_period_s``."""
-
-    cycle_period_s: float = field(default=0.1, metadata={"gt": 0.0, "le": 10.0, "help": "T_s"})
-    lost_after_cycles: int = field(
-        default=10, metadata={"ge": 2, "le": 1000, "help": "cycles without a valid datagram"}
-    )
-    heartbeat_interval_s: float = field(
-        default=0.1, metadata={"gt": 0.0, "le": 10.0, "help": "send a heartbeat when idle"}
-    )
-    handshake_retry_s: float = field(default=0.25, metadata={"gt": 0.0, "le": 10.0})
-    handshake_retry_max_s: float = field(default=2.0, metadata={"gt": 0.0, "le": 60.0})
-    handshake_timeout_s: float = field(default=5.0, metadata={"gt": 0.0, "le": 600.0})
-    confirm_attempts: int = field(default=4, metadata={"ge": 1, "le": 100})
-    replay_window: int = field(default=64, metadata={"ge": 1, "le": 4096})
-
-    def __post_init__(self) -> None:
-        for name in ("cycle_period_s", "heartbeat_interval_s", "handshake_retry_s"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and 0 < v < float("inf")):
-                raise ValueError(f"{name}: must be a positive finite number of seconds, got {v!r}")
-        if self.lost_after_cycles < 2:
-            raise ValueError("lost_after_cycles: must be >= 2; use 10 for 1 s at T_s = 0.1 s")
-        if self.heartbeat_interval_s >= self.lost_after_s:
-            raise ValueError(
-                "heartbeat_interval_s: must be shorter than lost_after_cycles x cycle_period_s"
-            )
-        if self.handshake_retry_max_s < self.handshake_retry_s:
-            raise ValueError("handshake_retry_max_s: must be >= handshake_retry_s")
-
-    @property
-    def lost_after_s(self) -> float:
-        return self.lost_after_cycles * self.cycle_period_s
-
-    @classmethod
-    def for_cycle(cls, cycle_period_s: float, lost_after_cycles: int = 10) -> LinkConfig:
-        """The usual config for a daemon's ``[link]`` section: heartbeats every T_s."""
-        return cls(
-            cycle_period_s=cycle_period_s,
-            lost_after_cycles=lost_after_cycles,
-            heartbeat_interval_s=cycle_period_s,
-        )
-
-
-class _Session:
-    """One session's keys and per-direction state, on one side."""
-
-    def __init__(
-        self,
-        session_id: int,
-        *,
-        tx_key: bytes,
-        rx_key: bytes,
-        peer: Address,
-        window: int,
-        now: float,
-    ) -> None:
-        self.id = session_id
-        self.tx_key = tx_key
-        self.rx_key = rx_key
-        self.peer = peer
-        self.tx_counter = 0
-        self.window = auth.ReplayWindow(window)
-        self.rx_unique = 0
-        self.reordered = 0
-        self.last_rx_seq = 0
-        self.last_rx_at = now
-        self.last_tx_at = now
-        self.sent_at: dict[int, float] = {}
-        self.newest: dict[MsgType, int] = {}
-        self.echo_seen = 0
-
-    @property
-    def lost(self) -> int:
-        return self.window.highest - self.rx_unique
-
-
-@dataclass
-class _Pending:
-    session: _Session
-    client_proof: bytes
-    expires_at: float
 
 
 class Link:
@@ -188,10 +107,10 @@ class Link:
         self._state = LinkState.CONNECTING
         self._events: deque[Event] = deque()
         self._out: list[tuple[bytes, Address]] = []
-        self._current: _Session | None = None
+        self._current: Session | None = None
         self._last_valid_rx = 0.0
         # client handshake state
-        self._next: _Session | None = None
+        self._next: Session | None = None
         self._next_proof = b""
         self._hellos: deque[bytes] = deque(maxlen=MAX_OUTSTANDING_HELLOS)
         self._handshaking = False
@@ -199,7 +118,7 @@ class Link:
         self._backoff = self.config.handshake_retry_s
         self._confirms_sent = 0
         # server handshake state
-        self._pending: dict[int, _Pending] = {}
+        self._pending: dict[int, Pending] = {}
         self._seen_nonces: set[bytes] = set()
         self._nonce_order: deque[bytes] = deque()
         # counters
@@ -401,7 +320,7 @@ class Link:
             self._send_in(sess, Heartbeat(), now)  # tells the client the session is live
         return None
 
-    def _lookup(self, session_id: int, now: float) -> tuple[_Session | None, _Pending | None]:
+    def _lookup(self, session_id: int, now: float) -> tuple[Session | None, Pending | None]:
         if session_id == 0:
             return None, None
         cur = self._current
@@ -417,7 +336,7 @@ class Link:
 
     def _on_session_message(
         self,
-        sess: _Session,
+        sess: Session,
         msg: Message,
         counter: int,
         addr: Address,
@@ -465,7 +384,7 @@ class Link:
         sid = self._new_session_id()
         server_nonce = self._random(NONCE_LEN)
         keys = auth.session_keys(self._psk, msg.nonce, server_nonce, sid)
-        sess = _Session(
+        sess = Session(
             sid,
             tx_key=keys.s2c,
             rx_key=keys.c2s,
@@ -473,7 +392,7 @@ class Link:
             window=self.config.replay_window,
             now=now,
         )
-        self._pending[sid] = _Pending(
+        self._pending[sid] = Pending(
             sess, auth.client_proof(keys), now + self.config.handshake_timeout_s
         )
         while len(self._pending) > MAX_PENDING:
@@ -500,7 +419,7 @@ class Link:
             ):
                 return sid
 
-    def _promote_server(self, pending: _Pending, addr: Address, now: float) -> None:
+    def _promote_server(self, pending: Pending, addr: Address, now: float) -> None:
         old = self._current
         if old is not None:
             self._retire(old)
@@ -549,7 +468,7 @@ class Link:
             return RejectReason.UNEXPECTED
         assert self._peer is not None
         self._hellos.clear()
-        self._next = _Session(
+        self._next = Session(
             msg.session_id,
             tx_key=keys.c2s,
             rx_key=keys.s2c,
@@ -568,7 +487,7 @@ class Link:
         self._confirms_sent += 1
         self._retry_at = now + self.config.handshake_retry_s
 
-    def _promote_client(self, sess: _Session, now: float) -> None:
+    def _promote_client(self, sess: Session, now: float) -> None:
         old = self._current
         if old is not None:
             self._retire(old)
@@ -579,14 +498,14 @@ class Link:
 
     # ------------------------------------------------------------------ common
 
-    def _establish(self, sess: _Session, old: _Session | None, now: float) -> None:
+    def _establish(self, sess: Session, old: Session | None, now: float) -> None:
         self._current = sess
         self._state = LinkState.ESTABLISHED
         self._last_valid_rx = now
         self._sessions += 1
         self._events.append(Connected(sess.id, sess.peer, old.id if old else None, now))
 
-    def _lose(self, sess: _Session, now: float) -> None:
+    def _lose(self, sess: Session, now: float) -> None:
         self._events.append(ConnectionLost(sess.id, sess.peer, now - self._last_valid_rx, now))
         self._retire(sess)
         self._current = None
@@ -598,12 +517,12 @@ class Link:
                 self._next = None
             self._start_handshake(now)
 
-    def _retire(self, sess: _Session) -> None:
+    def _retire(self, sess: Session) -> None:
         self._lost_closed += sess.lost
         self._reordered_closed += sess.reordered
         sess.tx_key = sess.rx_key = b""  # old keys gone: nothing of this session verifies again
 
-    def _send_in(self, sess: _Session, message: Message, now: float) -> int:
+    def _send_in(self, sess: Session, message: Message, now: float) -> int:
         if isinstance(getattr(message, "echo", None), Echo):
             message = replace(cast(Any, message), echo=self._echo(sess, now))
         counter = sess.tx_counter + 1
@@ -620,7 +539,7 @@ class Link:
         return counter
 
     @staticmethod
-    def _echo(sess: _Session, now: float) -> Echo:
+    def _echo(sess: Session, now: float) -> Echo:
         hold = now - sess.last_rx_at
         if sess.last_rx_seq == 0 or not 0.0 <= hold <= HOLD_LIMIT_S:
             return Echo()
