@@ -80,7 +80,10 @@ class _Back(asyncio.DatagramProtocol):
 
 
 class FaultProxy:
-    """UDP proxy applying a FaultModel per direction. ``await start(listen)``, then ``close()``."""
+    """UDP proxy applying a FaultModel per direction. ``await start(listen)``, then ``close()``.
+
+    ``counts()`` gives each direction's FaultCounts and how many client addresses were seen.
+    """
 
     def __init__(
         self,
@@ -98,6 +101,7 @@ class FaultProxy:
         self._backs: dict[Address, _Back] = {}
         self._tasks: set[asyncio.Task[Any]] = set()
         self._loop: asyncio.AbstractEventLoop | None = None
+        self._clients_seen = 0
 
     async def start(self, listen: tuple[str, int]) -> Address:
         """Bind the client-facing socket; returns the bound (host, port)."""
@@ -112,7 +116,7 @@ class FaultProxy:
         return {
             "c2s": self.c2s.counts().to_dict(),
             "s2c": self.s2c.counts().to_dict(),
-            "clients": len(self._backs),
+            "clients": self._clients_seen,
         }
 
     def close(self) -> None:
@@ -151,7 +155,8 @@ class FaultProxy:
             self._backs.pop(oldest).close()
         back = _Back(self, client)
         self._backs[client] = back
-        log.info("proxy new client", client=str(client), upstream=f"{self.upstream}")
+        self._clients_seen += 1
+        log.info("proxy new client", client=_fmt(client), upstream=_fmt(self.upstream))
 
         async def connect() -> None:
             try:
@@ -166,6 +171,10 @@ class FaultProxy:
         self._tasks.add(task)
         task.add_done_callback(self._tasks.discard)
         return back
+
+
+def _fmt(addr: Address) -> str:
+    return f"{addr[0]}:{addr[1]}"
 
 
 # ---------------------------------------------------------------------- CLI
@@ -239,7 +248,7 @@ async def _serve(
         with contextlib.suppress(NotImplementedError, RuntimeError):
             loop.add_signal_handler(sig, stop.set)
     bound = await proxy.start(listen)
-    log.info("fault proxy running", listen=f"{bound[0]}:{bound[1]}", upstream=f"{upstream}")
+    log.info("fault proxy running", listen=_fmt(bound), upstream=_fmt(upstream))
     try:
         if duration_s is None:
             await stop.wait()

@@ -70,6 +70,7 @@ async def test_loopback_exchange_through_fault_proxy() -> None:
         assert all(isinstance(e.message, Command) for e in at_server)
         counts = proxy.counts()
         assert counts["c2s"]["dropped"] > 0 and counts["c2s"]["duplicated"] > 0
+        assert counts["clients"] == 1  # one upstream socket for the one RCS
         st = server.stats()
         assert st.rejected.get("replay", 0) > 0 and "internal_error" not in st.rejected
         rtt = client.stats().rtt_p50_s
