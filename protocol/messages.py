@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from enum import Enum, IntEnum, IntFlag
 from typing import Any, Final
 
-from vehicle.prediction import SampleFlag, TerrainPrediction, TerrainStatus
+from vehicle.prediction import TerrainPrediction
 
 # Wire ranges. Generous against the vehicle (v_max 0.86 m/s, omega_max 90 deg/s) so a faster robot
 # fits, tight enough that a garbage value is caught.
@@ -287,30 +287,3 @@ SERVER_SENDS: Final = frozenset(
 def clamp_distance(d_m: float) -> float:
     """Clamp a path distance into the wire range (far terrain is simply 'far')."""
     return max(-DISTANCE_LIMIT_M, min(DISTANCE_LIMIT_M, d_m))
-
-
-def sample_flag_mask() -> int:
-    return int(sum(int(f) for f in SampleFlag))
-
-
-__all__ = [
-    "ANGLE_LIMIT_RAD",
-    "DISTANCE_LIMIT_M",
-    "AppMessage",
-    "ClientConfirm",
-    "ClientHello",
-    "Command",
-    "CommandFlag",
-    "EStop",
-    "EStopReason",
-    "Echo",
-    "Envelope",
-    "FaultFlag",
-    "Heartbeat",
-    "Message",
-    "MsgType",
-    "ServerHello",
-    "SupervisorMode",
-    "Telemetry",
-    "TerrainStatus",
-]

@@ -21,7 +21,7 @@ import structlog
 
 from common.cli import UsageError
 from protocol.events import Address, Connected, ConnectionLost, Event
-from protocol.link import Link, LinkConfig, Role
+from protocol.link import Link, LinkConfig, LinkState, Role
 from protocol.messages import AppMessage
 from protocol.stats import LinkStats
 
@@ -236,10 +236,10 @@ async def wait_established(endpoint: LinkEndpoint, timeout_s: float) -> bool:
     loop = asyncio.get_running_loop()
     deadline = loop.time() + timeout_s
     while loop.time() < deadline:
-        if endpoint.link.state.value == "established":
+        if endpoint.link.state is LinkState.ESTABLISHED:
             return True
         await asyncio.sleep(0.01)
-    return endpoint.link.state.value == "established"
+    return endpoint.link.state is LinkState.ESTABLISHED
 
 
 __all__ = ["LinkEndpoint", "LinkSocketError", "open_client", "open_server", "wait_established"]

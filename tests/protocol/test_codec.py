@@ -351,3 +351,14 @@ def test_no_telemetry_exceeds_the_largest(msg: Telemetry) -> None:
         len(codec.encode_datagram(msg, 2**32 - 1, 2**64 - 1, KEY))
         <= wiresize.max_sizes()["Telemetry"]
     )
+
+
+def test_clamp_distance_makes_far_terrain_encodable() -> None:
+    """Senders clamp distances beyond 30 m (e.g. infinity = 'no unknown terrain') into range."""
+    from protocol.messages import DISTANCE_LIMIT_M, clamp_distance
+
+    far = TerrainPrediction(TerrainStatus.OK, (), clamp_distance(math.inf), clamp_distance(42.0))
+    out = codec.decode_body(MsgType.TELEMETRY, codec.encode_body(Telemetry(terrain=far)))
+    assert isinstance(out, Telemetry)
+    assert out.terrain.unknown_distance_m == out.terrain.sensed_distance_m == DISTANCE_LIMIT_M
+    assert clamp_distance(-50.0) == -DISTANCE_LIMIT_M and clamp_distance(1.5) == 1.5
