@@ -285,5 +285,10 @@ SERVER_SENDS: Final = frozenset(
 
 
 def clamp_distance(d_m: float) -> float:
-    """Clamp a path distance into the wire range (far terrain is simply 'far')."""
+    """Clamp a path distance into the wire range (far terrain is simply 'far').
+
+    NaN stays NaN, so the encoder refuses it loudly instead of it passing for 'far'.
+    """
+    if math.isnan(d_m):
+        return d_m
     return max(-DISTANCE_LIMIT_M, min(DISTANCE_LIMIT_M, d_m))

@@ -362,3 +362,4 @@ def test_clamp_distance_makes_far_terrain_encodable() -> None:
     assert isinstance(out, Telemetry)
     assert out.terrain.unknown_distance_m == out.terrain.sensed_distance_m == DISTANCE_LIMIT_M
     assert clamp_distance(-50.0) == -DISTANCE_LIMIT_M and clamp_distance(1.5) == 1.5
+    assert math.isnan(clamp_distance(math.nan))  # never silently 'far'
