@@ -19,6 +19,19 @@ CORE_MODULES = [
     "mas.motors.kinematics",
     "mas.motors.config",
     "sim.emulators.roboteq_model",
+    "protocol.messages",
+    "protocol.errors",
+    "protocol.auth",
+    "protocol.codec",
+    "protocol.fields",
+    "protocol.config",
+    "protocol.session",
+    "protocol.wiresize",
+    "protocol.events",
+    "protocol.stats",
+    "protocol.link",
+    "protocol.faults",
+    "protocol.virtualnet",
 ]
 FORBIDDEN = ["asyncio", "socket", "serial", "cv2", "evdev", "selectors"]
 
