@@ -14,6 +14,9 @@ CORE_MODULES = [
     "sim.heightmap",
     "sim.laser_raycast",
     "rcs.input.script",
+    "vehicle.limits",
+    "vehicle.tables",
+    "vehicle.inclinometer",
 ]
 FORBIDDEN = ["asyncio", "socket", "serial", "cv2", "evdev", "selectors"]
 

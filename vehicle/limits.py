@@ -1,0 +1,422 @@
+"""Turnover-free velocity limits from a terrain prediction: the shared safety envelope.
+
+The RCS supervisor (``full`` mode) and the MAS robot-side envelope run this same code, so the two
+layers agree. Given the vehicle (with its live CG height), the MAS's :class:`TerrainPrediction`,
+the current motion and the options, :func:`envelope` returns the allowed v range, omega range and
+acceleration range, each with the reason it is what it is.
+
+What it does beyond the paper (DESIGN.md §3):
+
+- every sample along the corridor is a constraint at its distance, not only the one at D_tr; the
+  current attitude (inclinometer) is a sample at distance 0;
+- a no-go sample (Table 2 "stop", Table 3 C1/C2, or statically unstable: standing still is outside
+  a bound) caps v at the speed that still stops ``stop_margin_m`` before it, braking no harder
+  than the pitch bound of the terrain in between allows and with one cycle of latency;
+- Table 2 "potential CW" (a_ub < a_c) near the vehicle: no acceleration, v_d = the current v;
+- omega bounds from eq 29 per sample with s(d) = min(sqrt(v'^2 + 2 a_c d), v_limit), where v' is
+  the speed after one latency of full acceleration (so s > 0 even from standstill);
+- reverse: BEHIND samples, braking is a > 0 (a_ub bounds it), omega interval flipped, and the
+  reverse speed capped unless the terrain behind is known;
+- terrain never sensed: stop before it (v <= v_stop(d_unknown - margin)); unknown or stale
+  terrain: crawl; a prediction of age t has its distances shortened by the distance driven since;
+- every bound shrunk by ``margin_g`` (units of g); a broken timing budget stretches the latency.
+
+Pure and allocation-light: one call is a few tens of microseconds (bench/supervisor_bench.py).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from enum import StrEnum
+
+from vehicle.params import G, VehicleParams
+from vehicle.prediction import SampleFlag, TerrainPrediction, TerrainSample, TerrainStatus
+from vehicle.stability import PitchCase, RollRegion, classify_pitch, classify_roll
+
+_EPS_V = 1e-3  # m/s: below this the vehicle counts as standing still
+
+
+@dataclass(frozen=True)
+class LimitOptions:
+    """Tunable safety settings of the envelope (the ``[supervisor]`` config section extends this)."""
+
+    margin_g: float = field(
+        default=0.05,
+        metadata={"ge": 0, "le": 1, "help": "safety margin on every bound, in units of g"},
+    )
+    latency_s: float = field(
+        default=0.1,
+        metadata={"gt": 0, "le": 2, "help": "delay from estimate to command taking effect"},
+    )
+    crawl_mps: float = field(
+        default=0.15,
+        metadata={"ge": 0, "le": 2, "help": "speed cap while the terrain is unknown or stale"},
+    )
+    reverse_cap_mps: float = field(
+        default=0.15,
+        metadata={
+            "ge": 0,
+            "le": 2,
+            "help": "reverse speed cap where the terrain behind is unknown",
+        },
+    )
+    stop_margin_m: float = field(
+        default=0.10,
+        metadata={"ge": 0, "le": 5, "help": "stop this far before a no-go sample (d_safe)"},
+    )
+    unknown_margin_m: float = field(
+        default=0.10,
+        metadata={"ge": 0, "le": 5, "help": "stop this far before unsensed terrain (d_margin)"},
+    )
+    stale_after_s: float = field(
+        default=0.35,
+        metadata={"gt": 0, "le": 10, "help": "a prediction older than this is stale: crawl"},
+    )
+    degrade_factor: float = field(
+        default=2.0,
+        metadata={
+            "ge": 1,
+            "le": 10,
+            "help": "latency multiplier while the timing budget is broken",
+        },
+    )
+    min_brake_mps2: float = field(
+        default=0.2,
+        metadata={
+            "gt": 0,
+            "le": 20,
+            "help": "braking always allowed, even where pitch forbids a_c",
+        },
+    )
+
+
+@dataclass(frozen=True, slots=True)
+class MotionState:
+    """What the envelope needs to know about the vehicle now."""
+
+    v_mps: float = 0.0  # measured translational speed, negative = reversing
+    roll_rad: float = 0.0  # current attitude (inclinometer, compensated), left side up > 0
+    pitch_rad: float = 0.0  # nose down > 0
+    v_intended_mps: float = 0.0  # the operator's request: its sign says which way we go next
+    terrain_age_s: float = 0.0  # age of the prediction (MAS acquisition + link + waiting)
+    budget_s: float = 0.0  # measured T_a + round trip (eq 1), used when degraded
+    degraded: bool = False  # the timing budget has been broken repeatedly
+
+
+class Constraint(StrEnum):
+    """Which rule set a limit."""
+
+    FREE = "free"  # only the vehicle's own v_max / omega_max / a_c
+    HAZARD = "hazard"  # stop before a no-go sample
+    HOLD = "hold"  # Table 2 potential CW nearby: no acceleration
+    ROLL = "roll"  # eq 29 / Table 3 omega bound of a sample
+    UNKNOWN = "unknown_terrain"  # stop before terrain never sensed
+    CRAWL = "crawl"  # prediction unknown or stale
+    REVERSE_CAP = "reverse_cap"  # terrain behind not known
+    TERRAIN_FAULT = "terrain_fault"  # the MAS reports a sensor fault, or no prediction at all
+
+
+@dataclass(frozen=True, slots=True)
+class Reason:
+    """Why a limit has its value: the rule, and the terrain sample it came from (if any)."""
+
+    constraint: Constraint
+    sample: TerrainSample | None = None
+    distance_m: float | None = None  # the sample's distance after the age shift
+    pitch_case: PitchCase | None = None
+    roll_region: RollRegion | None = None
+    nogo: str = ""  # for HAZARD: "table2", "table3" or "static"
+
+    def describe(self) -> str:
+        """One line for the console and the log, e.g. ``hazard(static) potential_cw/C1 at 0.85 m [REMEMBERED]``."""
+        text = self.constraint.value
+        if self.nogo:
+            text += f"({self.nogo})"
+        if self.pitch_case is not None and self.roll_region is not None:
+            text += f" {self.pitch_case.value}/{self.roll_region.value}"
+        if self.distance_m is not None:
+            text += f" at {self.distance_m:.2f} m"
+        if self.sample is not None and self.sample.flags:
+            text += f" [{_flag_names(self.sample.flags)}]"
+        return text
+
+
+def _flag_names(flags: SampleFlag) -> str:
+    return "|".join(f.name for f in SampleFlag if f and f in flags and f.name)
+
+
+_FREE = Reason(Constraint.FREE)
+
+
+@dataclass(frozen=True, slots=True)
+class Limits:
+    """The turnover-free command set for this cycle.
+
+    v in [v_lb, v_ub] (v_ub >= 0 is the paper's v_d, v_lb <= 0 the reverse limit); omega in
+    [omega_lb, omega_ub] for the direction being driven; dv/dt in [accel_lb, accel_ub].
+    """
+
+    v_lb_mps: float
+    v_ub_mps: float
+    omega_lb_rad_s: float
+    omega_ub_rad_s: float
+    accel_lb_mps2: float
+    accel_ub_mps2: float
+    v_reason: Reason = _FREE
+    v_rev_reason: Reason = _FREE
+    omega_lb_reason: Reason = _FREE
+    omega_ub_reason: Reason = _FREE
+
+
+def stop_speed(distance_m: float, brake_mps2: float, latency_s: float) -> float:
+    """The highest speed that still stops within ``distance_m``: v*T + v^2 / (2 a) <= d."""
+    if distance_m <= 0.0:
+        return 0.0
+    at = brake_mps2 * latency_s
+    return -at + math.sqrt(at * at + 2.0 * brake_mps2 * distance_m)
+
+
+def effective_latency(opts: LimitOptions, state: MotionState) -> float:
+    """One cycle normally; stretched to cover the measured budget when it is broken (DESIGN.md §5)."""
+    if not state.degraded:
+        return opts.latency_s
+    return opts.degrade_factor * max(opts.latency_s, state.budget_s)
+
+
+# A sample in a pass: (distance along travel after the age shift, roll, pitch, the MAS sample or
+# None for the measured attitude). Plain tuples: this loop is the supervisor's hot path.
+_Item = tuple[float, float, float, TerrainSample | None]
+# A binding constraint, recorded cheaply and turned into a Reason once at the end: the rule, the
+# item, its distance, and its margined travel-frame bounds (a_lb, a_ub, omega_lb, omega_ub) from
+# which the Table 2 case and Table 3 region are classified only when reported.
+_Why = tuple[Constraint, _Item | None, float | None, tuple[float, float, float, float] | None, str]
+_NOT: _Why = (Constraint.FREE, None, None, None, "")
+
+
+class _Pass:
+    """Per-direction evaluation of the samples: the caps and intervals it finds."""
+
+    __slots__ = ("a_hi", "a_lo", "cap", "cap_why", "w_lb", "w_lb_why", "w_ub", "w_ub_why")
+
+    def __init__(self, cap: float, w_max: float) -> None:
+        self.cap = cap
+        self.cap_why: _Why = _NOT
+        self.w_lb = -w_max
+        self.w_ub = w_max
+        self.w_lb_why: _Why = _NOT
+        self.w_ub_why: _Why = _NOT
+        self.a_lo = -math.inf  # tightest along-travel acceleration bounds nearby
+        self.a_hi = math.inf
+
+
+def _run_pass(
+    p: VehicleParams,
+    opts: LimitOptions,
+    items: list[_Item],
+    *,
+    reverse: bool,
+    v_abs: float,
+    latency: float,
+    limit_speed: float,
+    known_m: float,
+    floor_mps: float,
+) -> _Pass:
+    """Walk the samples of one direction nearest first (distances are along travel, >= 0).
+
+    Table 2 and Table 3 are applied inline with plain comparisons, in the first-match order of
+    vehicle.stability.classify_pitch / classify_roll (on travel-frame bounds: reversing mirrors
+    the acceleration axis), because this loop is the supervisor's hot path.
+    """
+    a_c = p.a_c_mps2
+    w_max = p.omega_max_rad_s
+    m = opts.margin_g * G
+    lp = G * p.track_length_m / (2.0 * p.cg_height_m)
+    lr = G * p.track_width_m / (2.0 * p.cg_height_m)
+    v_lat = v_abs + a_c * latency  # the fastest we can be once this command takes effect
+    v_lat2 = v_lat * v_lat
+    t2 = 2.0 * latency
+    d_near = v_abs * t2 + 0.5 * a_c * t2 * t2  # reachable within latency plus one more cycle
+    min_brake = opts.min_brake_mps2
+    res = _Pass(limit_speed, w_max)
+    brake = a_c  # hardest braking the terrain so far allows
+    prev_d = 0.0
+    sin, cos, sqrt = math.sin, math.cos, math.sqrt
+    for item in items:
+        d, roll, pitch, _ = item
+        sp, cp = sin(pitch), cos(pitch)
+        kz = cos(roll) * cp
+        gky = G * sin(roll) * cp
+        if reverse:  # travel-frame acceleration is -a: braking is a > 0, bounded by a_ub
+            lo = -(G * sp + lp * kz - m)
+            hi = -(G * sp - lp * kz + m)
+            s = sqrt(v_lat2 + 2.0 * a_c * d)
+            s = min(s, limit_speed)
+            w_lb = (gky - lr * kz + m) / s  # eq 28 shrunk, flipped for v < 0 (DESIGN.md §3)
+            w_ub = (gky + lr * kz - m) / s
+        else:
+            lo = G * sp - lp * kz + m  # eq 26 with k_Xb = -sin(pitch), shrunk by the margin
+            hi = G * sp + lp * kz - m
+            s = sqrt(v_lat2 + 2.0 * a_c * d)
+            s = min(s, limit_speed)
+            w_lb = (-gky - lr * kz + m) / s  # eq 28 shrunk, over s(d) as in eq 29
+            w_ub = (-gky + lr * kz - m) / s
+        # statically unstable: standing still (a = 0, v*omega = 0) is already outside a bound
+        static = hi < 0.0 or lo > 0.0 or w_ub < 0.0 or w_lb > 0.0
+        pitch_stop = hi >= a_c and lo > -a_c  # Table 2 potential CCW (absolute is static)
+        if static or pitch_stop or w_ub < -w_max or w_lb > w_max:
+            nogo = "static" if static else ("table2" if pitch_stop else "table3")
+            cap = stop_speed(d - opts.stop_margin_m, brake, latency)
+            if cap < res.cap:
+                res.cap = cap
+                res.cap_why = (Constraint.HAZARD, item, d, (lo, hi, w_lb, w_ub), nogo)
+            break  # terrain beyond a no-go sample is unreachable
+        if -lo < brake:
+            brake = -lo if -lo > min_brake else min_brake
+        if prev_d <= d_near:  # we may be on (the way onto) this terrain before the next correction
+            res.a_lo = max(res.a_lo, lo)
+            res.a_hi = min(res.a_hi, hi)
+            if hi < a_c and v_abs < res.cap:  # Table 2 potential CW: no acceleration
+                res.cap = v_abs
+                res.cap_why = (Constraint.HOLD, item, d, (lo, hi, w_lb, w_ub), "")
+        if w_lb > res.w_lb:
+            res.w_lb = w_lb
+            res.w_lb_why = (Constraint.ROLL, item, d, (lo, hi, w_lb, w_ub), "")
+        if w_ub < res.w_ub:
+            res.w_ub = w_ub
+            res.w_ub_why = (Constraint.ROLL, item, d, (lo, hi, w_lb, w_ub), "")
+        prev_d = d
+    # Stop before unknown terrain, braking as hard as the known terrain allows. ``floor_mps``
+    # (reverse only) stays allowed however little is known.
+    cap = stop_speed(known_m - opts.unknown_margin_m, brake, latency)
+    if cap < floor_mps:
+        if floor_mps < res.cap:
+            res.cap = floor_mps
+            res.cap_why = (Constraint.REVERSE_CAP, None, known_m, None, "")
+    elif cap < res.cap:
+        res.cap = cap
+        res.cap_why = (Constraint.UNKNOWN, None, known_m, None, "")
+    return res
+
+
+def _reason(why: _Why, p: VehicleParams) -> Reason:
+    if why is _NOT:
+        return _FREE
+    constraint, item, d, bounds, nogo = why
+    sample = None
+    if item is not None:
+        sample = item[3]
+        if sample is None:  # the measured attitude
+            sample = TerrainSample(0.0, item[1], item[2], SampleFlag.CURRENT)
+    case = region = None
+    if bounds is not None:
+        lo, hi, w_lb, w_ub = bounds
+        case = classify_pitch(lo, hi, p.a_c_mps2)[0]
+        region = classify_roll(w_lb, w_ub, p.omega_max_rad_s)
+    return Reason(constraint, sample, d, case, region, nogo)
+
+
+_BEHIND = int(SampleFlag.BEHIND)
+
+
+def envelope(
+    p: VehicleParams,
+    terrain: TerrainPrediction | None,
+    state: MotionState,
+    opts: LimitOptions,
+) -> Limits:
+    """The ``full``-mode limits: the paper plus every fix of DESIGN.md §3 (see the module doc)."""
+    w_max = p.omega_max_rad_s
+    a_c = p.a_c_mps2
+    if terrain is None or terrain.status == TerrainStatus.FAULT:
+        fault = Reason(Constraint.TERRAIN_FAULT)
+        return Limits(0.0, 0.0, -w_max, w_max, -a_c, a_c, fault, fault)
+    latency = effective_latency(opts, state)
+    v = state.v_mps
+    age = max(0.0, state.terrain_age_s)
+    drift = 0.5 * a_c * age * age  # the most extra distance an unseen acceleration adds
+    shift_fwd = max(0.0, v) * age + drift
+    shift_rev = max(0.0, -v) * age + drift
+    half_track = 0.5 * p.track_length_m
+    now: _Item = (0.0, state.roll_rad, state.pitch_rad, None)
+    fwd: list[_Item] = [now]
+    rev: list[_Item] = [now]
+    for s in terrain.samples:
+        dist = s.distance_m
+        if dist < 0.0 or int(s.flags) & _BEHIND:
+            d = abs(dist) - shift_rev
+            if d >= -half_track:  # still under or behind us on the reverse path
+                rev.append((d if d > 0.0 else 0.0, s.roll_rad, s.pitch_rad, s))
+        else:
+            d = dist - shift_fwd
+            if d >= -half_track:  # not yet fully passed
+                fwd.append((d if d > 0.0 else 0.0, s.roll_rad, s.pitch_rad, s))
+    fwd.sort(key=_dist)
+    rev.sort(key=_dist)
+    f = _run_pass(
+        p,
+        opts,
+        fwd,
+        reverse=False,
+        v_abs=max(0.0, v),
+        latency=latency,
+        limit_speed=p.v_max_mps,
+        known_m=terrain.unknown_distance_m - shift_fwd,
+        floor_mps=0.0,
+    )
+    # Reversing at the cap needs no knowledge of the terrain behind (it was just driven over);
+    # faster needs the known stretch to cover the stopping distance.
+    r = _run_pass(
+        p,
+        opts,
+        rev,
+        reverse=True,
+        v_abs=max(0.0, -v),
+        latency=latency,
+        limit_speed=p.v_rev_max_mps,
+        known_m=terrain.known_behind_m - shift_rev,
+        floor_mps=min(opts.reverse_cap_mps, p.v_rev_max_mps),
+    )
+    if terrain.status != TerrainStatus.OK or age > opts.stale_after_s:
+        crawl: _Why = (Constraint.CRAWL, None, None, None, "")
+        if opts.crawl_mps < f.cap:
+            f.cap, f.cap_why = opts.crawl_mps, crawl
+        if opts.crawl_mps < r.cap:
+            r.cap, r.cap_why = opts.crawl_mps, crawl
+    # Omega: the interval of the direction driven; both while the direction changes.
+    intended = state.v_intended_mps
+    w_lb, w_ub = -w_max, w_max
+    lb_why = ub_why = _NOT
+    for pas, on in (
+        (f, intended >= -_EPS_V or v > _EPS_V),
+        (r, intended < -_EPS_V or v < -_EPS_V),
+    ):
+        if on:
+            if pas.w_lb > w_lb:
+                w_lb, lb_why = pas.w_lb, pas.w_lb_why
+            if pas.w_ub < w_ub:
+                w_ub, ub_why = pas.w_ub, pas.w_ub_why
+    # dv/dt allowed this cycle by the terrain underfoot (body frame), with braking always
+    # possible so that a stop is never refused.
+    if v < -_EPS_V or (v <= _EPS_V and intended < -_EPS_V):
+        acc_lb = min(max(-a_c, -r.a_hi), 0.0)
+        acc_ub = max(min(a_c, -r.a_lo), opts.min_brake_mps2)
+    else:
+        acc_lb = min(max(-a_c, f.a_lo), -opts.min_brake_mps2)
+        acc_ub = max(min(a_c, f.a_hi), 0.0)
+    return Limits(
+        -max(0.0, r.cap),
+        max(0.0, f.cap),
+        w_lb,
+        w_ub,
+        acc_lb,
+        acc_ub,
+        _reason(f.cap_why, p),
+        _reason(r.cap_why, p),
+        _reason(lb_why, p),
+        _reason(ub_why, p),
+    )
+
+
+def _dist(item: _Item) -> float:
+    return item[0]
