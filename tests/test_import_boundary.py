@@ -17,6 +17,7 @@ CORE_MODULES = [
     "vehicle.limits",
     "vehicle.tables",
     "vehicle.inclinometer",
+    "rcs.supervisor",
 ]
 FORBIDDEN = ["asyncio", "socket", "serial", "cv2", "evdev", "selectors"]
 

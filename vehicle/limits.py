@@ -1,3 +1,4 @@
+# ruff: noqa: PLR1730  (the hot loop uses conditionals: they beat min()/max() calls here)
 """Turnover-free velocity limits from a terrain prediction: the shared safety envelope.
 
 The RCS supervisor (``full`` mode) and the MAS robot-side envelope run this same code, so the two
@@ -29,6 +30,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from enum import StrEnum
+from typing import NamedTuple
 
 from vehicle.params import G, VehicleParams
 from vehicle.prediction import SampleFlag, TerrainPrediction, TerrainSample, TerrainStatus
@@ -91,9 +93,12 @@ class LimitOptions:
     )
 
 
-@dataclass(frozen=True, slots=True)
-class MotionState:
-    """What the envelope needs to know about the vehicle now."""
+class MotionState(NamedTuple):
+    """What the envelope needs to know about the vehicle now.
+
+    (The value types of this module are NamedTuples: immutable and ten times cheaper to build
+    than frozen dataclasses, which matters on the supervisor's 100 us budget.)
+    """
 
     v_mps: float = 0.0  # measured translational speed, negative = reversing
     roll_rad: float = 0.0  # current attitude (inclinometer, compensated), left side up > 0
@@ -117,8 +122,7 @@ class Constraint(StrEnum):
     TERRAIN_FAULT = "terrain_fault"  # the MAS reports a sensor fault, or no prediction at all
 
 
-@dataclass(frozen=True, slots=True)
-class Reason:
+class Reason(NamedTuple):
     """Why a limit has its value: the rule, and the terrain sample it came from (if any)."""
 
     constraint: Constraint
@@ -149,8 +153,7 @@ def _flag_names(flags: SampleFlag) -> str:
 _FREE = Reason(Constraint.FREE)
 
 
-@dataclass(frozen=True, slots=True)
-class Limits:
+class Limits(NamedTuple):
     """The turnover-free command set for this cycle.
 
     v in [v_lb, v_ub] (v_ub >= 0 is the paper's v_d, v_lb <= 0 the reverse limit); omega in
@@ -192,6 +195,10 @@ _Item = tuple[float, float, float, TerrainSample | None]
 # which the Table 2 case and Table 3 region are classified only when reported.
 _Why = tuple[Constraint, _Item | None, float | None, tuple[float, float, float, float] | None, str]
 _NOT: _Why = (Constraint.FREE, None, None, None, "")
+# Enum members cached as module constants: class attribute lookup on an Enum costs ~0.2 us.
+_C_HAZARD, _C_HOLD, _C_ROLL = Constraint.HAZARD, Constraint.HOLD, Constraint.ROLL
+_C_REVERSE_CAP, _C_UNKNOWN = Constraint.REVERSE_CAP, Constraint.UNKNOWN
+_OK, _FAULT = TerrainStatus.OK, TerrainStatus.FAULT
 
 
 class _Pass:
@@ -229,7 +236,7 @@ def _run_pass(
     the acceleration axis), because this loop is the supervisor's hot path.
     """
     a_c = p.a_c_mps2
-    w_max = p.omega_max_rad_s
+    w_max = math.radians(p.omega_max_dps)
     m = opts.margin_g * G
     lp = G * p.track_length_m / (2.0 * p.cg_height_m)
     lr = G * p.track_width_m / (2.0 * p.cg_height_m)
@@ -238,7 +245,10 @@ def _run_pass(
     t2 = 2.0 * latency
     d_near = v_abs * t2 + 0.5 * a_c * t2 * t2  # reachable within latency plus one more cycle
     min_brake = opts.min_brake_mps2
-    res = _Pass(limit_speed, w_max)
+    # locals, not attributes, in the loop: this is the hot path
+    cap_v, cap_why = limit_speed, _NOT
+    lb, lb_why, ub, ub_why = -w_max, _NOT, w_max, _NOT
+    a_lo, a_hi = -math.inf, math.inf
     brake = a_c  # hardest braking the terrain so far allows
     prev_d = 0.0
     sin, cos, sqrt = math.sin, math.cos, math.sqrt
@@ -251,51 +261,64 @@ def _run_pass(
             lo = -(G * sp + lp * kz - m)
             hi = -(G * sp - lp * kz + m)
             s = sqrt(v_lat2 + 2.0 * a_c * d)
-            s = min(s, limit_speed)
+            if s > limit_speed:
+                s = limit_speed
             w_lb = (gky - lr * kz + m) / s  # eq 28 shrunk, flipped for v < 0 (DESIGN.md §3)
             w_ub = (gky + lr * kz - m) / s
         else:
             lo = G * sp - lp * kz + m  # eq 26 with k_Xb = -sin(pitch), shrunk by the margin
             hi = G * sp + lp * kz - m
             s = sqrt(v_lat2 + 2.0 * a_c * d)
-            s = min(s, limit_speed)
+            if s > limit_speed:
+                s = limit_speed
             w_lb = (-gky - lr * kz + m) / s  # eq 28 shrunk, over s(d) as in eq 29
             w_ub = (-gky + lr * kz - m) / s
         # statically unstable: standing still (a = 0, v*omega = 0) is already outside a bound
         static = hi < 0.0 or lo > 0.0 or w_ub < 0.0 or w_lb > 0.0
         pitch_stop = hi >= a_c and lo > -a_c  # Table 2 potential CCW (absolute is static)
-        if static or pitch_stop or w_ub < -w_max or w_lb > w_max:
-            nogo = "static" if static else ("table2" if pitch_stop else "table3")
+        nogo = static or pitch_stop or w_ub < -w_max or w_lb > w_max
+        # What the terrain we may be on (or on the way onto) before the next correction allows
+        # this cycle. A no-go sample counts only once we stand on it: ahead, we stop before it,
+        # and braking no harder than the terrain before it allows is what its cap assumes.
+        near = d <= 0.0 if nogo else prev_d <= d_near
+        if near:
+            if lo > a_lo:
+                a_lo = lo
+            if hi < a_hi:
+                a_hi = hi
+        if nogo:
+            kind = "static" if static else ("table2" if pitch_stop else "table3")
             cap = stop_speed(d - opts.stop_margin_m, brake, latency)
-            if cap < res.cap:
-                res.cap = cap
-                res.cap_why = (Constraint.HAZARD, item, d, (lo, hi, w_lb, w_ub), nogo)
+            if cap < cap_v:
+                cap_v = cap
+                cap_why = (_C_HAZARD, item, d, (lo, hi, w_lb, w_ub), kind)
             break  # terrain beyond a no-go sample is unreachable
         if -lo < brake:
             brake = -lo if -lo > min_brake else min_brake
-        if prev_d <= d_near:  # we may be on (the way onto) this terrain before the next correction
-            res.a_lo = max(res.a_lo, lo)
-            res.a_hi = min(res.a_hi, hi)
-            if hi < a_c and v_abs < res.cap:  # Table 2 potential CW: no acceleration
-                res.cap = v_abs
-                res.cap_why = (Constraint.HOLD, item, d, (lo, hi, w_lb, w_ub), "")
-        if w_lb > res.w_lb:
-            res.w_lb = w_lb
-            res.w_lb_why = (Constraint.ROLL, item, d, (lo, hi, w_lb, w_ub), "")
-        if w_ub < res.w_ub:
-            res.w_ub = w_ub
-            res.w_ub_why = (Constraint.ROLL, item, d, (lo, hi, w_lb, w_ub), "")
+        if near and hi < a_c and v_abs < cap_v:  # Table 2 potential CW: no acceleration
+            cap_v = v_abs
+            cap_why = (_C_HOLD, item, d, (lo, hi, w_lb, w_ub), "")
+        if w_lb > lb:
+            lb = w_lb
+            lb_why = (_C_ROLL, item, d, (lo, hi, w_lb, w_ub), "")
+        if w_ub < ub:
+            ub = w_ub
+            ub_why = (_C_ROLL, item, d, (lo, hi, w_lb, w_ub), "")
         prev_d = d
     # Stop before unknown terrain, braking as hard as the known terrain allows. ``floor_mps``
     # (reverse only) stays allowed however little is known.
     cap = stop_speed(known_m - opts.unknown_margin_m, brake, latency)
     if cap < floor_mps:
-        if floor_mps < res.cap:
-            res.cap = floor_mps
-            res.cap_why = (Constraint.REVERSE_CAP, None, known_m, None, "")
-    elif cap < res.cap:
-        res.cap = cap
-        res.cap_why = (Constraint.UNKNOWN, None, known_m, None, "")
+        if floor_mps < cap_v:
+            cap_v = floor_mps
+            cap_why = (_C_REVERSE_CAP, None, known_m, None, "")
+    elif cap < cap_v:
+        cap_v = cap
+        cap_why = (_C_UNKNOWN, None, known_m, None, "")
+    res = _Pass(cap_v, w_max)
+    res.cap_why = cap_why
+    res.w_lb, res.w_lb_why, res.w_ub, res.w_ub_why = lb, lb_why, ub, ub_why
+    res.a_lo, res.a_hi = a_lo, a_hi
     return res
 
 
@@ -328,7 +351,7 @@ def envelope(
     """The ``full``-mode limits: the paper plus every fix of DESIGN.md §3 (see the module doc)."""
     w_max = p.omega_max_rad_s
     a_c = p.a_c_mps2
-    if terrain is None or terrain.status == TerrainStatus.FAULT:
+    if terrain is None or terrain.status is _FAULT:
         fault = Reason(Constraint.TERRAIN_FAULT)
         return Limits(0.0, 0.0, -w_max, w_max, -a_c, a_c, fault, fault)
     latency = effective_latency(opts, state)
@@ -377,7 +400,7 @@ def envelope(
         known_m=terrain.known_behind_m - shift_rev,
         floor_mps=min(opts.reverse_cap_mps, p.v_rev_max_mps),
     )
-    if terrain.status != TerrainStatus.OK or age > opts.stale_after_s:
+    if terrain.status is not _OK or age > opts.stale_after_s:
         crawl: _Why = (Constraint.CRAWL, None, None, None, "")
         if opts.crawl_mps < f.cap:
             f.cap, f.cap_why = opts.crawl_mps, crawl
