@@ -7,7 +7,7 @@ send(decision.v_mps, decision.omega_rad_s)
 
 from rcs.supervisor.config import MODES, Mode, SupervisorConfig
 from rcs.supervisor.core import Supervisor
-from rcs.supervisor.decision import Decision, StopKind
+from rcs.supervisor.decision import Decision, StopKind, events
 from rcs.supervisor.inputs import Intent, Measured, check_inputs
 
 __all__ = [
@@ -20,4 +20,5 @@ __all__ = [
     "Supervisor",
     "SupervisorConfig",
     "check_inputs",
+    "events",
 ]

@@ -1,15 +1,15 @@
 """The supervisor: operator command + terrain prediction + measured state -> command V_d.
 
-Sans-IO: ``step`` takes ``now`` and values and returns a :class:`Decision`; it reads no clock and
-touches no device. It keeps the little state a controller needs: the last command (for the
-acceleration ramp), the timing-budget counter, the inclinometer filter and the fault latch.
+Sans-IO: ``step`` takes ``now`` and values and returns a :class:`Decision`; it reads no clock,
+touches no device and does not log (structlog pulls in asyncio): the daemon logs what
+:func:`rcs.supervisor.decision.events` reports between consecutive decisions. It keeps the little
+state a controller needs: the last command (for the acceleration ramp), the timing-budget
+counter, the inclinometer filter and the fault latch.
 """
 
 from __future__ import annotations
 
 import math
-
-import structlog
 
 from rcs.supervisor.config import Mode, SupervisorConfig
 from rcs.supervisor.decision import Decision, StopKind
@@ -19,8 +19,6 @@ from vehicle.limits import Constraint, Limits, MotionState, Reason, envelope
 from vehicle.params import VehicleParams
 from vehicle.prediction import SampleFlag, TerrainPrediction, TerrainSample
 from vehicle.tables import paper_sample, table_limits
-
-log = structlog.get_logger(__name__)
 
 _FREE = Reason(Constraint.FREE)
 _NEUTRAL_V_MPS = 1e-3
@@ -73,8 +71,6 @@ class Supervisor:
         if problem is None and self._t_prev is not None and now < self._t_prev:
             problem = f"now = {now:g} is before the previous step ({self._t_prev:g})"
         if problem is not None:
-            if self._fault is None:
-                log.error("supervisor_fault", problem=problem)
             self._fault = problem
             return self._stopped(now, StopKind.FAULT, problem, ())
         dt = self.cycle_s if self._t_prev is None else min(now - self._t_prev, self.cycle_s)
@@ -87,7 +83,6 @@ class Supervisor:
                 return self._stopped(
                     now, StopKind.FAULT, f"{self._fault} (latched: return to neutral)", ()
                 )
-            log.info("supervisor_fault_cleared", fault=self._fault)
             self._fault = None
         alarms = self._update_budget(state)
         p = self._vehicle(state.cg_height_m)
@@ -177,7 +172,6 @@ class Supervisor:
         if h != self._params_h.cg_height_m:
             self._params_h = self.params.with_cg_height(h)
             self._w_max = self._params_h.omega_max_rad_s
-            log.debug("cg_height_changed", cg_height_m=h)
         return self._params_h
 
     def _stop_kind(
@@ -202,13 +196,11 @@ class Supervisor:
             self._budget_good = 0
             if not self._degraded and self._budget_bad >= self.options.budget_violations:
                 self._degraded = True
-                log.warning("timing_budget_broken", ta_s=m.ta_s, rtt_s=m.rtt_s, t_s=self.cycle_s)
         else:
             self._budget_good += 1
             self._budget_bad = 0
             if self._degraded and self._budget_good >= self.options.budget_recover:
                 self._degraded = False
-                log.info("timing_budget_restored")
         return ("timing_budget",) if self._degraded else ()
 
     def _stopped(

@@ -84,3 +84,29 @@ class Decision(NamedTuple):
     @property
     def binding(self) -> Constraint:
         return self.reason.constraint
+
+
+def events(prev: Decision | None, cur: Decision) -> list[tuple[str, str, dict[str, object]]]:
+    """What changed between two consecutive decisions, as (level, event, fields) for the log.
+
+    The core does not log; the daemon calls this after each step and logs the result, so a fault
+    or an alarm is logged once when it starts and once when it ends, not every cycle.
+    """
+    out: list[tuple[str, str, dict[str, object]]] = []
+    was_stop = prev.stop if prev is not None else None
+    if cur.stop is not was_stop:
+        if cur.stop is StopKind.FAULT:
+            out.append(("error", "supervisor_fault", {"fault": cur.fault}))
+        elif cur.stop is not None:
+            out.append(("warning", "supervisor_stop", {"kind": cur.stop.value}))
+        if was_stop is not None and cur.stop is None:
+            out.append(("info", "supervisor_resumed", {"after": was_stop.value}))
+    before = set(prev.alarms) if prev is not None else set()
+    now = set(cur.alarms)
+    for a in sorted(now - before):
+        out.append(("warning", "alarm_raised", {"alarm": a}))
+    for a in sorted(before - now):
+        out.append(("info", "alarm_cleared", {"alarm": a}))
+    if prev is not None and abs(prev.cg_height_m - cur.cg_height_m) >= 0.005:
+        out.append(("info", "cg_height_changed", {"cg_height_m": cur.cg_height_m}))
+    return out

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from rcs.supervisor import Intent, Measured, Mode, StopKind, Supervisor, SupervisorConfig
+from rcs.supervisor import Intent, Measured, Mode, StopKind, Supervisor, SupervisorConfig, events
 from vehicle import VehicleParams
 from vehicle.inclinometer import apparent_attitude
 from vehicle.limits import Constraint, stop_speed
@@ -282,3 +282,18 @@ def test_never_raises_never_emits_non_finite(mode, v, w, roll, pitch, vm, d, sr,
     assert math.isfinite(out.v_mps) and math.isfinite(out.omega_rad_s)
     assert -P.v_rev_max_mps <= out.v_mps <= P.v_max_mps
     assert -W_MAX <= out.omega_rad_s <= W_MAX
+
+
+def test_events_report_changes_once():
+    """events() reports a fault, stop or alarm when it starts and ends, not on every cycle."""
+    sup = Supervisor(Mode.FULL, P)
+    good = sup.step(0.1, Intent(0.3, 0.0), ground(), Measured())
+    bad = sup.step(0.2, Intent(0.3, 0.0), ground(), Measured(roll_rad=math.nan))
+    still = sup.step(0.3, Intent(0.3, 0.0), ground(), Measured(roll_rad=math.nan))
+    back = sup.step(0.4, Intent(0.0, 0.0), ground(), Measured())
+    assert events(good, bad) == [("error", "supervisor_fault", {"fault": "state.roll_rad is NaN"})]
+    assert events(bad, still) == []
+    assert events(still, back) == [("info", "supervisor_resumed", {"after": "fault"})]
+    lost = sup.step(0.5, Intent(0.0, 0.0), None, Measured())
+    names = [e[1] for e in events(back, lost)]
+    assert names == ["supervisor_stop", "alarm_raised"]
