@@ -6,6 +6,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from common.config import load_config
+from rcs.haptics.config import HapticsConfig
+from rcs.input.config import JoystickConfig
+from rcs.supervisor.config import SupervisorConfig
 from vehicle import VehicleParams
 
 
@@ -23,6 +26,9 @@ class RcsLinkConfig:
 class RcsConfig:
     vehicle: VehicleParams = field(default_factory=VehicleParams)
     link: RcsLinkConfig = field(default_factory=RcsLinkConfig)
+    supervisor: SupervisorConfig = field(default_factory=SupervisorConfig)
+    joystick: JoystickConfig = field(default_factory=JoystickConfig)
+    haptics: HapticsConfig = field(default_factory=HapticsConfig)
 
 
 def load_rcs_config(path: str | Path | None) -> RcsConfig:

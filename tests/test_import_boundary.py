@@ -18,6 +18,11 @@ CORE_MODULES = [
     "vehicle.tables",
     "vehicle.inclinometer",
     "rcs.supervisor",
+    "rcs.haptics",
+    "rcs.haptics.ffeffect",
+    "rcs.input.joystick",
+    "rcs.input.keyboard",
+    "rcs.input.config",
 ]
 FORBIDDEN = ["asyncio", "socket", "serial", "cv2", "evdev", "selectors"]
 

@@ -1,1 +1,1 @@
-"""Operator input: evdev joystick, keyboard, and scripted operator (headless runs)."""
+"""Operator input: evdev joystick (pure logic + lazy adapter), keyboard, and scripted operator."""

@@ -297,3 +297,18 @@ def test_events_report_changes_once():
     lost = sup.step(0.5, Intent(0.0, 0.0), None, Measured())
     names = [e[1] for e in events(back, lost)]
     assert names == ["supervisor_stop", "alarm_raised"]
+
+
+def test_rcs_config_sections_load_and_reject_bad_values(tmp_path):
+    """[supervisor], [joystick] and [haptics] load from TOML; a bad mode names the key."""
+    from common.config import ConfigError
+    from rcs.config import load_rcs_config
+
+    f = tmp_path / "rcs.toml"
+    f.write_text('[supervisor]\nmode = "paper"\nmargin_g = 0.1\n[haptics]\nbackend = "rumble"\n')
+    cfg = load_rcs_config(f)
+    assert cfg.supervisor.mode == "paper" and cfg.supervisor.margin_g == 0.1
+    assert cfg.haptics.backend == "rumble" and cfg.joystick.v_axis == "ABS_Y"
+    f.write_text('[supervisor]\nmode = "safe"\n')
+    with pytest.raises(ConfigError, match=r"supervisor\.mode"):
+        load_rcs_config(f)
