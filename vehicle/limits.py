@@ -48,8 +48,13 @@ class LimitOptions:
         metadata={"ge": 0, "le": 1, "help": "safety margin on every bound, in units of g"},
     )
     latency_s: float = field(
-        default=0.1,
-        metadata={"gt": 0, "le": 2, "help": "delay from estimate to command taking effect"},
+        default=0.2,
+        metadata={
+            "gt": 0,
+            "le": 2,
+            "help": "estimate to command in effect: the decision holds one cycle and the MAS "
+            "applies it within the next (2 T_s)",
+        },
     )
     crawl_mps: float = field(
         default=0.15,

@@ -53,6 +53,7 @@ class Supervisor:
         )
         self._vw_filt = 0.0
         self._fault: str | None = None  # latched fault, cleared by a neutral command
+        self._last_terrain: TerrainPrediction | None = None
 
     @property
     def fault(self) -> str | None:
@@ -84,7 +85,10 @@ class Supervisor:
                     now, StopKind.FAULT, f"{self._fault} (latched: return to neutral)", ()
                 )
             self._fault = None
-        alarms = self._update_budget(state)
+        if terrain is not self._last_terrain:  # count the budget per packet, not per step
+            self._last_terrain = terrain
+            self._update_budget(state)
+        alarms: tuple[str, ...] = ("timing_budget",) if self._degraded else ()
         p = self._vehicle(state.cg_height_m)
         stop = self._stop_kind(intended, terrain, state)
         if stop is not None:
@@ -189,7 +193,7 @@ class Supervisor:
             return StopKind.DEADMAN
         return None
 
-    def _update_budget(self, m: Measured) -> tuple[str, ...]:
+    def _update_budget(self, m: Measured) -> None:
         """Eq 1: T_s > T_a + 2 T_d. Broken repeatedly -> degrade until it holds again for a while."""
         if m.ta_s + m.rtt_s >= self.cycle_s:
             self._budget_bad += 1
@@ -201,7 +205,6 @@ class Supervisor:
             self._budget_bad = 0
             if self._degraded and self._budget_good >= self.options.budget_recover:
                 self._degraded = False
-        return ("timing_budget",) if self._degraded else ()
 
     def _stopped(
         self,

@@ -214,7 +214,7 @@ def test_packed_bytes_for_the_paper_parameter_sets():
     dev = oriented(springs, invert_x=True, invert_y=True)
     e = spring_effect(dev, effect_id=0)
     raw = effect_bytes(e)
-    off = Effect.u.offset  # 12 on x86-64 and 32-bit ARM alike; the union's size differs
+    off = Effect.u.offset  # 16 on x86-64; computed, never assumed
     x, y = raw[off : off + 12], raw[off + 12 : off + 24]
     # X: right/left saturation 65535, coefficients 32767, deadband 28120, centre +18707
     assert hexbytes(x) == "ff ff ff ff ff 7f ff 7f d8 6d 13 49"

@@ -51,7 +51,7 @@ def test_full_mode_stops_before_a_remembered_hazard():
     sup = Supervisor(Mode.FULL, P)
     ds = run(sup, 10, Intent(0.86, 0.0), ground(hazard), Measured(v_mps=0.3))
     d = ds[-1]
-    assert d.v_d_mps == pytest.approx(stop_speed(0.25, 1.5, 0.1))
+    assert d.v_d_mps == pytest.approx(stop_speed(0.25, 1.5, SupervisorConfig().latency_s))
     assert d.target_v_mps == d.v_d_mps and d.none_v_mps == 0.86
     assert d.restricted and d.reason.constraint is Constraint.HAZARD
     assert d.reason.sample is hazard and d.reason.roll_region is RollRegion.C1
@@ -172,19 +172,27 @@ def test_time_going_backwards_is_a_fault():
 
 
 def test_broken_timing_budget_degrades_then_recovers():
-    """T_a + RTT >= T_s three times in a row: alarm and lower V_d before a hazard; ten good cycles end it."""
+    """T_a + RTT >= T_s on three packets in a row: alarm and lower V_d before a hazard; ten good
+    packets end it. Extra steps on the same packet (joystick events) do not count."""
     cfg = SupervisorConfig()
     hazard = ground(TerrainSample(0.3, R(35), 0.0))
+
+    def packet() -> TerrainPrediction:
+        return replace(hazard)  # a new packet with the same content
+
     sup = Supervisor(Mode.FULL, P, cfg)
     slow = Measured(v_mps=0.5, ta_s=0.09, rtt_s=0.02)
     fast = Measured(v_mps=0.5, ta_s=0.03, rtt_s=0.001)
-    ok = sup.step(0.1, Intent(0.86, 0.0), hazard, fast)
-    ds = [sup.step(0.2 + 0.1 * k, Intent(0.86, 0.0), hazard, slow) for k in range(3)]
-    assert [d.degraded for d in ds] == [False, False, True]
+    ok = sup.step(0.1, Intent(0.86, 0.0), packet(), fast)
+    same = packet()
+    for k in range(5):  # many steps, one packet
+        assert not sup.step(0.11 + 0.01 * k, Intent(0.86, 0.0), same, slow).degraded
+    ds = [sup.step(0.2 + 0.1 * k, Intent(0.86, 0.0), packet(), slow) for k in range(2)]
+    assert [d.degraded for d in ds] == [False, True]
     assert "timing_budget" in ds[-1].alarms
-    assert ds[-1].v_d_mps == pytest.approx(stop_speed(0.2, 1.5, 2.0 * 0.11))
+    assert ds[-1].v_d_mps == pytest.approx(stop_speed(0.2, 1.5, 2.0 * 0.2))
     assert ds[-1].v_d_mps < ok.v_d_mps
-    back = [sup.step(0.6 + 0.1 * k, Intent(0.86, 0.0), hazard, fast) for k in range(10)]
+    back = [sup.step(0.5 + 0.1 * k, Intent(0.86, 0.0), packet(), fast) for k in range(10)]
     assert back[-2].degraded and not back[-1].degraded
 
 

@@ -26,6 +26,7 @@ R = math.radians
 P70 = VehicleParams()
 P25 = VehicleParams(cg_height_m=0.25)
 OPTS = LimitOptions()
+T = OPTS.latency_s  # the envelope's latency (two cycles by default)
 W_MAX = P70.omega_max_rad_s
 
 
@@ -98,7 +99,7 @@ def test_no_go_sample_caps_speed_to_stop_before_it():
     hazard = TerrainSample(0.40, R(30), 0.0, SampleFlag.REMEMBERED)
     t = flat(n=1, step=0.2, extra=[hazard, TerrainSample(0.8, R(-25), 0.0)])
     lim = envelope(P70, t, MotionState(v_mps=0.8, v_intended_mps=0.86), OPTS)
-    assert lim.v_ub_mps == pytest.approx(stop_speed(0.40 - 0.10, 1.5, 0.1))
+    assert lim.v_ub_mps == pytest.approx(stop_speed(0.40 - 0.10, 1.5, T))
     r = lim.v_reason
     assert r.constraint is Constraint.HAZARD and r.nogo == "static"
     assert r.sample is hazard and r.distance_m == pytest.approx(0.40)
@@ -118,7 +119,7 @@ def test_turning_only_region_is_no_go_in_full_but_b1_in_paper():
     near = TerrainSample(0.3, R(20), R(10))
     full = envelope(P70, flat(n=1, step=0.1, extra=[near]), MotionState(v_mps=0.5), OPTS)
     assert full.v_reason.nogo == "static"
-    assert full.v_ub_mps == pytest.approx(stop_speed(0.2, 1.5, 0.1))
+    assert full.v_ub_mps == pytest.approx(stop_speed(0.2, 1.5, T))
 
 
 def test_current_attitude_is_a_constraint():
@@ -133,7 +134,7 @@ def test_margin_shrinks_every_bound():
     """With margin m the omega bound is ((vw_ub - m g) / s); at 0 margin it is eq 29's raw value."""
     t = flat(n=1, extra=[TerrainSample(0.5, R(12), 0.0)])
     state = MotionState(v_mps=0.3, v_intended_mps=0.3)
-    s = min(math.sqrt((0.3 + 1.5 * 0.1) ** 2 + 2 * 1.5 * 0.5), 0.86)
+    s = min(math.sqrt((0.3 + 1.5 * T) ** 2 + 2 * 1.5 * 0.5), 0.86)
     _, vw_ub = (
         -G * (math.sin(R(12)) + 0.24 / 0.7 * math.cos(R(12))),
         -G * (math.sin(R(12)) - 0.24 / 0.7 * math.cos(R(12))),
@@ -165,15 +166,15 @@ def test_braking_respects_the_pitch_bound_in_between():
     brake = G * 0.7 / 4.0 - 0.05 * G  # a_lb on flat ground with the margin
     hazard = TerrainSample(0.35, R(40), 0.0)
     lim = envelope(tall, flat(n=1, step=0.1, extra=[hazard]), MotionState(v_mps=0.86), OPTS)
-    assert lim.v_ub_mps == pytest.approx(stop_speed(0.25, brake, 0.1))
-    assert lim.v_ub_mps < stop_speed(0.25, 1.5, 0.1)
+    assert lim.v_ub_mps == pytest.approx(stop_speed(0.25, brake, T))
+    assert lim.v_ub_mps < stop_speed(0.25, 1.5, T)
     assert lim.accel_lb_mps2 == pytest.approx(-brake)
 
 
 def test_unknown_terrain_ahead_stops_before_it():
     """Terrain never sensed 0.30 m ahead allows v = stop_speed(0.30 - 0.10)."""
     lim = envelope(P70, flat(n=1, step=0.1, unknown=0.3), MotionState(v_mps=0.5), OPTS)
-    assert lim.v_ub_mps == pytest.approx(stop_speed(0.2, 1.5, 0.1))
+    assert lim.v_ub_mps == pytest.approx(stop_speed(0.2, 1.5, T))
     assert lim.v_reason.constraint is Constraint.UNKNOWN
 
 
@@ -185,7 +186,7 @@ def test_stale_prediction_crawls_and_shrinks_the_horizon():
     no_crawl = LimitOptions(crawl_mps=1.0)  # to see the horizon shrink on its own
     older = envelope(P70, t, MotionState(v_mps=0.1, terrain_age_s=0.9), no_crawl)
     shift = 0.1 * 0.9 + 0.5 * 1.5 * 0.9**2
-    assert older.v_ub_mps == pytest.approx(stop_speed(1.0 - shift - 0.1, 1.5, 0.1))
+    assert older.v_ub_mps == pytest.approx(stop_speed(1.0 - shift - 0.1, 1.5, T))
     assert older.v_reason.constraint is Constraint.UNKNOWN
 
 
@@ -217,7 +218,7 @@ def test_hazard_behind_caps_reverse_below_the_cap():
     """A no-go sample 0.15 m behind allows only stop_speed(0.05) in reverse, less than the cap."""
     behind = TerrainSample(-0.15, R(35), 0.0, SampleFlag.BEHIND)
     lim = envelope(P70, flat(extra=[behind], behind=1.0), MotionState(v_mps=-0.05), OPTS)
-    assert lim.v_lb_mps == pytest.approx(-stop_speed(0.05, 1.5, 0.1))
+    assert lim.v_lb_mps == pytest.approx(-stop_speed(0.05, 1.5, T))
     assert lim.v_rev_reason.constraint is Constraint.HAZARD
     assert lim.v_ub_mps == P70.v_max_mps  # forward is unaffected
 
@@ -259,16 +260,17 @@ def test_live_cg_height_changes_the_limits():
 
 
 def test_degraded_budget_lowers_speed_before_a_hazard():
-    """A broken timing budget (T_a + RTT = 0.15 s) doubles it as latency: the hazard cap drops."""
+    """A broken timing budget (T_a + RTT = 0.25 s) is stretched to 2 x 0.25 s of latency: the cap drops."""
     hazard = TerrainSample(0.30, R(35), 0.0)
     t = flat(n=1, extra=[hazard])
-    ok = MotionState(v_mps=0.8, budget_s=0.15)
-    bad = MotionState(v_mps=0.8, budget_s=0.15, degraded=True)
-    assert effective_latency(OPTS, bad) == pytest.approx(0.3)
+    ok = MotionState(v_mps=0.8, budget_s=0.25)
+    bad = MotionState(v_mps=0.8, budget_s=0.25, degraded=True)
+    assert effective_latency(OPTS, ok) == T
+    assert effective_latency(OPTS, bad) == pytest.approx(0.5)
     v_ok = envelope(P70, t, ok, OPTS).v_ub_mps
     v_bad = envelope(P70, t, bad, OPTS).v_ub_mps
-    assert v_ok == pytest.approx(stop_speed(0.20, 1.5, 0.1))
-    assert v_bad == pytest.approx(stop_speed(0.20, 1.5, 0.3)) and v_bad < v_ok
+    assert v_ok == pytest.approx(stop_speed(0.20, 1.5, T))
+    assert v_bad == pytest.approx(stop_speed(0.20, 1.5, 0.5)) and v_bad < v_ok
 
 
 def test_stop_is_never_refused():
