@@ -12,7 +12,8 @@ What it does beyond the paper (DESIGN.md §3):
   current attitude (inclinometer) is a sample at distance 0;
 - a no-go sample (Table 2 "stop", Table 3 C1/C2, or statically unstable: standing still is outside
   a bound) caps v at the speed that still stops ``stop_margin_m`` before it, braking no harder
-  than the pitch bound of the terrain in between allows and with one cycle of latency;
+  than the pitch bound of the terrain in between allows, with ``latency_s`` (2 T_s by default:
+  the decision holds for a cycle and the MAS applies it within the next);
 - Table 2 "potential CW" (a_ub < a_c) near the vehicle: no acceleration, v_d = the current v;
 - omega bounds from eq 29 per sample with s(d) = min(sqrt(v'^2 + 2 a_c d), v_limit), where v' is
   the speed after one latency of full acceleration (so s > 0 even from standstill);
@@ -186,7 +187,7 @@ def stop_speed(distance_m: float, brake_mps2: float, latency_s: float) -> float:
 
 
 def effective_latency(opts: LimitOptions, state: MotionState) -> float:
-    """One cycle normally; stretched to cover the measured budget when it is broken (DESIGN.md §5)."""
+    """``latency_s`` normally; stretched to cover the measured budget when broken (DESIGN.md §5)."""
     if not state.degraded:
         return opts.latency_s
     return opts.degrade_factor * max(opts.latency_s, state.budget_s)

@@ -54,6 +54,35 @@ def is_writable(device: Any) -> bool:
     return bool(fcntl.fcntl(device.fd, fcntl.F_GETFL) & os.O_ACCMODE == os.O_RDWR)
 
 
+def read_only_reason(path: str) -> str:
+    """Why a device opened read-only: its owner, group and mode against who we are."""
+    import grp
+    import pwd
+    import stat
+
+    try:
+        st = os.stat(path)
+    except OSError as e:
+        return f"opened read-only ({e.strerror})"
+    try:
+        owner = pwd.getpwuid(st.st_uid).pw_name
+    except KeyError:
+        owner = str(st.st_uid)
+    try:
+        group = grp.getgrgid(st.st_gid).gr_name
+    except KeyError:
+        group = str(st.st_gid)
+    try:
+        user = pwd.getpwuid(os.geteuid()).pw_name
+    except KeyError:
+        user = str(os.geteuid())
+    in_group = st.st_gid == os.getegid() or st.st_gid in os.getgroups()
+    return (
+        f"opened read-only: {path} is {stat.filemode(st.st_mode)} {owner}:{group} and {user} "
+        f"{'is' if in_group else 'is not'} in group {group}"
+    )
+
+
 def open_device(path: str) -> JoystickDevice:
     """Open an event device, turning every failure into a UsageError that says how to fix it."""
     try:
@@ -144,7 +173,7 @@ class JoystickSession:
             log.warning(
                 "joystick_read_only",
                 device=str(dev.path),
-                detail=f"opened read-only, so no force feedback: {REMEDY}",
+                detail=f"{read_only_reason(str(dev.path))}, so no force feedback: {REMEDY}",
             )
         try:
             ranges, down = read_state(dev, self.jcfg)

@@ -48,9 +48,8 @@ class Supervisor:
         self._budget_bad = 0
         self._budget_good = 0
         self._degraded = False
-        self._a_filt = (
-            0.0  # longitudinal and lateral acceleration through the inclinometer's filter
-        )
+        # longitudinal and lateral acceleration through the inclinometer's own filter
+        self._a_filt = 0.0
         self._vw_filt = 0.0
         self._fault: str | None = None  # latched fault, cleared by a neutral command
         self._last_terrain: TerrainPrediction | None = None
@@ -73,7 +72,8 @@ class Supervisor:
             problem = f"now = {now:g} is before the previous step ({self._t_prev:g})"
         if problem is not None:
             self._fault = problem
-            return self._stopped(now, StopKind.FAULT, problem, ())
+            t = now if isinstance(now, (int, float)) and math.isfinite(now) else self._t_prev
+            return self._stopped(t or 0.0, StopKind.FAULT, problem, ())
         dt = self.cycle_s if self._t_prev is None else min(now - self._t_prev, self.cycle_s)
         self._t_prev = now
         if self._fault is not None:

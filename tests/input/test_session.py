@@ -11,7 +11,13 @@ from common.cli import UsageError
 from rcs.haptics.config import HapticsConfig
 from rcs.haptics.ffeffect import FF_SPRING
 from rcs.input.config import JoystickConfig
-from rcs.input.evdev_device import JoystickSession, find_device, is_writable, open_device
+from rcs.input.evdev_device import (
+    JoystickSession,
+    find_device,
+    is_writable,
+    open_device,
+    read_only_reason,
+)
 from rcs.input.joystick import Joystick
 from rcs.supervisor import Decision, Intent, Measured, Mode, Supervisor
 from tests.input.fake_evdev import ABS_X, ABS_Y, BTN_TRIGGER, FakeDevice
@@ -150,6 +156,15 @@ def test_open_device_errors_say_how_to_fix(tmp_path: Path):
     f.write_bytes(b"")
     with pytest.raises(UsageError, match="cannot open"):
         open_device(str(f))
+
+
+def test_read_only_reason_names_mode_owner_and_group(tmp_path: Path):
+    """The read-only warning says what the permissions are and whether we are in the group."""
+    f = tmp_path / "event7"
+    f.write_bytes(b"")
+    f.chmod(0o640)
+    why = read_only_reason(str(f))
+    assert why.startswith(f"opened read-only: {f} is -rw-r-----") and "in group" in why
 
 
 def test_find_device_without_dev_input(tmp_path: Path):
