@@ -32,6 +32,15 @@ CORE_MODULES = [
     "protocol.link",
     "protocol.faults",
     "protocol.virtualnet",
+    "vehicle.limits",
+    "vehicle.tables",
+    "vehicle.inclinometer",
+    "rcs.supervisor",
+    "rcs.haptics",
+    "rcs.haptics.ffeffect",
+    "rcs.input.joystick",
+    "rcs.input.keyboard",
+    "rcs.input.config",
 ]
 FORBIDDEN = ["asyncio", "socket", "serial", "cv2", "evdev", "selectors"]
 
