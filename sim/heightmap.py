@@ -7,6 +7,7 @@ vehicle or laser ray that leaves it is noticed rather than driving on an invente
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
@@ -41,24 +42,35 @@ class Heightmap:
         return np.asarray((x >= x_min) & (x <= x_max) & (y >= y_min) & (y <= y_max))
 
     def sample(self, x: FloatArray | float, y: FloatArray | float) -> FloatArray:
-        """Bilinear heights at world (x, y); NaN outside the map."""
-        xa = np.asarray(x, dtype=np.float64)
-        ya = np.asarray(y, dtype=np.float64)
+        """Bilinear heights at world (x, y); NaN outside the map (its edges included)."""
         ny, nx = self.heights_m.shape
-        fx = (xa - self.origin_m[0]) / self.resolution_m
-        fy = (ya - self.origin_m[1]) / self.resolution_m
-        inside = (fx >= 0) & (fx <= nx - 1) & (fy >= 0) & (fy <= ny - 1)
-        fx = np.clip(np.where(np.isfinite(fx), fx, 0.0), 0, nx - 1.000001)
-        fy = np.clip(np.where(np.isfinite(fy), fy, 0.0), 0, ny - 1.000001)
-        ix = fx.astype(np.intp)
-        iy = fy.astype(np.intp)
-        tx = fx - ix
-        ty = fy - iy
-        h = self.heights_m
-        z = (h[iy, ix] * (1 - tx) + h[iy, ix + 1] * tx) * (1 - ty) + (
-            h[iy + 1, ix] * (1 - tx) + h[iy + 1, ix + 1] * tx
-        ) * ty
-        return np.where(inside, z, np.nan)
+        inv = 1.0 / self.resolution_m
+        fx = np.asarray(x, dtype=np.float64) * inv - self.origin_m[0] * inv
+        fy = np.asarray(y, dtype=np.float64) * inv - self.origin_m[1] * inv
+        # Clamp into the map (fmin/fmax also map NaN into it): a point is inside exactly when the
+        # clamp left it alone. Cell (ix, iy) holds the bilinear patch from its corner to the next
+        # one; the last row and column hold a constant patch so the clamped edge has one too.
+        cx = np.fmax(np.fmin(fx, nx - 1), 0.0)
+        cy = np.fmax(np.fmin(fy, ny - 1), 0.0)
+        inside = (cx == fx) & (cy == fy)
+        ix = cx.astype(np.intp)
+        iy = cy.astype(np.intp)
+        tx = cx - ix
+        ty = cy - iy
+        k = self._patches[iy * nx + ix]  # (..., 4): h00, dh/dtx, dh/dty, d2h/dtx dty
+        z = k[..., 0] + tx * (k[..., 1] + k[..., 3] * ty) + k[..., 2] * ty
+        out: FloatArray = np.where(inside, z, np.nan)
+        return out
+
+    @cached_property
+    def _patches(self) -> FloatArray:
+        """Bilinear coefficients of every cell, (ny * nx, 4): one gather per sample instead of
+        four."""
+        h = np.asarray(self.heights_m, dtype=np.float64)
+        e = np.pad(h, ((0, 1), (0, 1)), "edge")
+        h00, h01, h10, h11 = e[:-1, :-1], e[:-1, 1:], e[1:, :-1], e[1:, 1:]
+        k = np.stack([h00, h01 - h00, h10 - h00, h11 - h01 - h10 + h00], axis=-1)
+        return np.ascontiguousarray(k.reshape(-1, 4))
 
     def grid(self) -> tuple[FloatArray, FloatArray]:
         """World x and y coordinates of every cell centre, each (ny, nx)."""

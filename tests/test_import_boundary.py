@@ -14,6 +14,16 @@ CORE_MODULES = [
     "sim.heightmap",
     "sim.laser_raycast",
     "rcs.input.script",
+    "sim.terrain_features",
+    "sim.scenario",
+    "sim.vehicle",
+    "sim.resting",
+    "sim.tilt_sensor",
+    "sim.referee",
+    "sim.render",
+    "sim.record",
+    "sim.report",
+    "sim.drive",
 ]
 FORBIDDEN = ["asyncio", "socket", "serial", "cv2", "evdev", "selectors"]
 

@@ -1,0 +1,258 @@
+"""The laser-image renderer: what the MAS camera sees of the laser line on the simulated terrain.
+
+The laser sheet (a 60 degree fan in the sensor head's laser plane) is ray-cast against the
+heightmap with occlusion from the camera's viewpoint (``sim.laser_raycast``), projected through
+the same camera model the MAS triangulates with (``mas.perception.geometry.SensorHead``,
+intrinsics and distortion), and drawn as a Gaussian profile across the line, saturating at 255,
+over an illuminated, noisy background with optional glare (scenario table ``[render]``).
+
+Each frame also returns the ground-truth row of the line centre in every column (NaN where no
+line is drawn) and the visible laser points in {B}, so tests can score the extractor and the
+triangulation against the truth.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mas.perception.geometry import DEFAULT_LASER_ORIGIN_M, SensorHead, default_sensor_head
+from sim.heightmap import Heightmap
+from sim.laser_raycast import march, visible_from
+from sim.vehicle import VehicleState
+from vehicle.frames import rotation
+
+FloatArray = NDArray[np.float64]
+
+_MAX_GAP_M = 0.03  # neighbouring hits farther apart than this are not joined into one line
+_FINE_STEP_M = 0.02
+
+
+@dataclass(frozen=True)
+class Glare:
+    """A bright patch in the image: a sun blob, or a band (a reflection, the sky at the top)."""
+
+    kind: Literal["blob", "band"] = field(default="blob", metadata={"help": "blob or band"})
+    col_px: float = field(default=160.0, metadata={"help": "centre column"})
+    row_px: float = field(default=60.0, metadata={"help": "centre row"})
+    radius_px: float = field(
+        default=25.0, metadata={"gt": 0, "le": 5000, "help": "Gaussian radius (sigma)"}
+    )
+    peak: float = field(
+        default=150.0, metadata={"ge": 0, "le": 1000, "help": "grey levels above ambient"}
+    )
+    angle_deg: float = field(default=0.0, metadata={"help": "band direction, 0 = horizontal"})
+
+
+@dataclass(frozen=True)
+class RenderConditions:
+    """Scenario table ``[render]``: the camera-image conditions."""
+
+    ambient: float = field(
+        default=0.3, metadata={"ge": 0, "le": 1, "help": "background level, 0..1 of full scale"}
+    )
+    noise_std: float = field(
+        default=4.0, metadata={"ge": 0, "le": 64, "help": "sensor noise, grey levels"}
+    )
+    laser_peak: float = field(
+        default=200.0,
+        metadata={"ge": 0, "le": 2000, "help": "line peak above ambient at the nominal range"},
+    )
+    line_sigma_px: float = field(
+        default=1.2, metadata={"ge": 0.5, "le": 10, "help": "Gaussian width across the line"}
+    )
+    speckle: float = field(
+        default=0.05,
+        metadata={"ge": 0, "le": 1, "help": "relative intensity jitter along the line"},
+    )
+    width_px: int = field(default=320, metadata={"ge": 16, "le": 4096})
+    height_px: int = field(default=240, metadata={"ge": 16, "le": 4096})
+    fan_deg: float = field(default=60.0, metadata={"gt": 0, "lt": 180, "help": "laser fan angle"})
+    rays: int = field(default=161, metadata={"ge": 8, "le": 4096, "help": "rays across the fan"})
+    max_range_m: float = field(default=4.0, metadata={"gt": 0, "le": 50})
+    glare: tuple[Glare, ...] = ()
+
+
+@dataclass(frozen=True)
+class RenderedFrame:
+    image: NDArray[np.uint8]  # (height, width) grey levels
+    truth_rows: FloatArray  # (width,) row of the line centre per column, NaN where none
+    points_b: FloatArray  # (rays, 3) visible laser points in {B}, NaN rows where none
+
+
+class LaserRenderer:
+    """Renders the sensor head's view for a vehicle pose. Build once per scenario."""
+
+    def __init__(
+        self,
+        terrain: Heightmap,
+        conditions: RenderConditions | None = None,
+        head: SensorHead | None = None,
+        *,
+        laser_origin_b: tuple[float, float, float] = DEFAULT_LASER_ORIGIN_M,
+        seed: int = 0,
+    ) -> None:
+        self.terrain = terrain
+        self.conditions = c = conditions or RenderConditions()
+        self.head = head or default_sensor_head(c.width_px, c.height_px)
+        k = self.head.intrinsics
+        if (k.width_px, k.height_px) != (c.width_px, c.height_px):
+            raise ValueError(
+                f"render: the camera model is {k.width_px}x{k.height_px} but width_px x height_px "
+                f"is {c.width_px}x{c.height_px}; make them agree"
+            )
+        self._rng = np.random.default_rng([seed, 0x4E4D])
+        self._origin_b, self._dirs_b = _fan_in_plane(self.head, laser_origin_b, c.fan_deg, c.rays)
+        self._camera_b = self.head.extrinsics.t()
+        # nominal range and incidence: flat ground under the level vehicle, centre ray
+        centre = self._dirs_b[c.rays // 2]
+        self._d_ref = (
+            -self._origin_b[2] / centre[2] if centre[2] < 0 else float(np.linalg.norm(centre))
+        )
+        self._cos_ref = max(-float(centre[2]), 0.05)
+        self._base = _background(c)
+        h, w = c.height_px, c.width_px
+        # Noise is drawn once as a strip twice the frame; each frame adds a random window of it,
+        # which costs one add instead of a fresh Gaussian field.
+        noise = np.rint(self._rng.standard_normal(2 * h * w) * c.noise_std)
+        self._noise = noise.astype(np.int16) if c.noise_std > 0 else None
+        self._buf = np.empty((h, w), dtype=np.int16)
+        half = max(2, math.ceil(3.5 * c.line_sigma_px))
+        self._window = np.arange(-half + 1, half + 1)
+
+    def render(self, state: VehicleState) -> RenderedFrame:
+        """The camera frame with the vehicle at ``state`` (its x, y, z, yaw, roll, pitch)."""
+        c = self.conditions
+        r_wb = rotation(state.roll_rad, state.pitch_rad, state.yaw_rad)
+        origin_w = state.position_w
+        o_w = self._origin_b @ r_wb.T + origin_w
+        dirs_w = self._dirs_b @ r_wb.T
+        t, approach = march(self.terrain, o_w, dirs_w, c.max_range_m, _FINE_STEP_M)
+        hits_w = o_w + t[:, None] * dirs_w
+        cam_w = self._camera_b @ r_wb.T + origin_w
+        seen = np.isfinite(t) & visible_from(self.terrain, cam_w, hits_w, _FINE_STEP_M)
+        points_b = (hits_w - origin_w) @ r_wb
+        points_b[~seen] = np.nan
+        cols, rows, inside = self.head.project(points_b)
+        # brightness: range falloff and (approximately) Lambertian incidence, nominal = 1
+        with np.errstate(divide="ignore", invalid="ignore"):
+            gain = (self._d_ref / t) ** 2 * np.fmax(approach, 0.05) / self._cos_ref
+        gain = np.nan_to_num(np.fmin(gain, 3.0), nan=1.0)
+        image, truth = self._draw(cols, rows, gain, seen & inside, points_b)
+        return RenderedFrame(image, truth, points_b)
+
+    def _draw(
+        self,
+        cols: FloatArray,
+        rows: FloatArray,
+        gain: FloatArray,
+        ok: NDArray[np.bool_],
+        points_b: FloatArray,
+    ) -> tuple[NDArray[np.uint8], FloatArray]:
+        c = self.conditions
+        h, w = c.height_px, c.width_px
+        if self._noise is not None:
+            off = int(self._rng.integers(0, h * w))
+            np.add(self._base, self._noise[off : off + h * w].reshape(h, w), out=self._buf)
+            img = np.clip(self._buf, 0, 255, out=self._buf).astype(np.uint8)
+        else:
+            img = np.clip(self._base, 0, 255).astype(np.uint8)
+        truth = np.full(w, np.nan)
+        ec, er, ep = _line_samples(cols, rows, gain, ok, points_b)
+        keep = (ec >= 0) & (ec < w) & (er > -0.5) & (er < h - 0.5)
+        if not keep.any():
+            return img, truth
+        ec, er, ep = ec[keep], er[keep], ep[keep]
+        # one line piece per column, the brightest (where two overlap, at occlusion edges)
+        order = np.lexsort((ep, ec))
+        last = np.r_[ec[order][1:] != ec[order][:-1], True]
+        pick = order[last]
+        ec, er, ep = ec[pick], er[pick], ep[pick] * c.laser_peak
+        if c.speckle > 0:
+            ep = ep * np.fmax(1.0 + c.speckle * self._rng.standard_normal(ep.size), 0.0)
+        truth[ec] = er
+        rr = np.floor(er).astype(np.intp)[:, None] + self._window
+        prof = ep[:, None] * np.exp((rr - er[:, None]) ** 2 * (-0.5 / c.line_sigma_px**2))
+        inside = (rr >= 0) & (rr < h)
+        rr, cc = rr[inside], np.broadcast_to(ec[:, None], inside.shape)[inside]
+        img[rr, cc] = np.fmin(img[rr, cc] + prof[inside], 255.0).astype(np.uint8)
+        return img, truth
+
+
+def _line_samples(
+    cols: FloatArray,
+    rows: FloatArray,
+    gain: FloatArray,
+    ok: NDArray[np.bool_],
+    points_b: FloatArray,
+) -> tuple[NDArray[np.intp], FloatArray, FloatArray]:
+    """Integer columns with the line's row and brightness there: neighbouring hits that are close
+    in space are joined by linear interpolation; isolated hits give their own column."""
+    joined = ok[:-1] & ok[1:]
+    gap = np.linalg.norm(points_b[1:] - points_b[:-1], axis=1)
+    joined &= np.nan_to_num(gap, nan=np.inf) < _MAX_GAP_M
+    i = np.nonzero(joined)[0]
+    c0, c1 = cols[i], cols[i + 1]
+    lo = np.ceil(np.fmin(c0, c1)).astype(np.intp)
+    hi = np.ceil(np.fmax(c0, c1)).astype(np.intp)  # half-open: shared endpoints drawn once
+    n = np.maximum(hi - lo, 0)
+    pair = np.repeat(np.arange(i.size), n)
+    starts = np.cumsum(n) - n
+    col = np.repeat(lo, n) + (np.arange(pair.size) - np.repeat(starts, n))
+    span = (c1 - c0)[pair]
+    f = np.where(span != 0, (col - c0[pair]) / np.where(span != 0, span, 1.0), 0.0)
+    j = i[pair]
+    row = rows[j] + f * (rows[j + 1] - rows[j])
+    peak = gain[j] + f * (gain[j + 1] - gain[j])
+    # hits joined to neither neighbour
+    left = np.r_[False, joined]
+    right = np.r_[joined, False]
+    lone = np.nonzero(ok & ~left & ~right)[0]
+    return (
+        np.concatenate([col, np.rint(cols[lone]).astype(np.intp)]),
+        np.concatenate([row, rows[lone]]),
+        np.concatenate([peak, gain[lone]]),
+    )
+
+
+def _background(c: RenderConditions) -> NDArray[np.int16]:
+    """Ambient light with a mild lens vignette, plus the glare patches, in grey levels."""
+    h, w = c.height_px, c.width_px
+    rr, cc = np.mgrid[0:h, 0:w].astype(np.float64)
+    r2 = ((cc - (w - 1) / 2) / (w / 2)) ** 2 + ((rr - (h - 1) / 2) / (w / 2)) ** 2
+    base = 255.0 * c.ambient * (1.0 - 0.2 * r2)
+    for g in c.glare:
+        if g.kind == "blob":
+            d2 = (cc - g.col_px) ** 2 + (rr - g.row_px) ** 2
+        else:
+            a = math.radians(g.angle_deg)
+            d = -(cc - g.col_px) * math.sin(a) + (rr - g.row_px) * math.cos(a)
+            d2 = d * d
+        base += g.peak * np.exp(-0.5 * d2 / (g.radius_px * g.radius_px))
+    out: NDArray[np.int16] = np.rint(np.clip(base, 0, 4000)).astype(np.int16)
+    return out
+
+
+def _fan_in_plane(
+    head: SensorHead, origin_b: tuple[float, float, float], fan_deg: float, rays: int
+) -> tuple[FloatArray, FloatArray]:
+    """The emitter on the head's laser plane: origin (projected onto the plane) and unit ray
+    directions spread over ``fan_deg`` about the plane's forward direction, ordered right to left."""
+    n, d = head.laser_plane_b()
+    o = np.asarray(origin_b, dtype=np.float64)
+    o = o - (float(n @ o) - d) * n
+    across = np.array([0.0, 1.0, 0.0]) - n[1] * n
+    if np.linalg.norm(across) < 1e-6:
+        raise ValueError("render: the laser plane contains no sideways direction; check the head")
+    across /= np.linalg.norm(across)
+    central = np.cross(across, n)
+    if central[0] < 0:
+        central = -central
+    half = math.radians(fan_deg) / 2.0
+    ang = np.linspace(-half, half, rays)
+    dirs = np.cos(ang)[:, None] * central + np.sin(ang)[:, None] * across
+    return o, dirs

@@ -1,0 +1,43 @@
+"""Shared helpers for the simulator tests: small terrains and scenario files in tmp dirs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sim.heightmap import Heightmap
+from sim.terrain_features import Feature, feature_heights
+
+
+def make_terrain(
+    features: tuple[Feature, ...] = (),
+    *,
+    x: tuple[float, float] = (-2.0, 8.0),
+    y: tuple[float, float] = (-3.0, 3.0),
+    res: float = 0.02,
+    seed: int = 0,
+) -> Heightmap:
+    """A heightmap over [x0, x1] x [y0, y1] built from features (flat without)."""
+    nx = round((x[1] - x[0]) / res) + 1
+    ny = round((y[1] - y[0]) / res) + 1
+    hm = Heightmap(np.zeros((ny, nx)), res, (x[0], y[0]))
+    if not features:
+        return hm
+    gx, gy = hm.grid()
+    return Heightmap(feature_heights(features, gx, gy, seed), res, hm.origin_m)
+
+
+@pytest.fixture
+def write_scenario(tmp_path: Path):
+    """Write a scenario TOML (and optional .npy) into tmp_path; returns its path."""
+
+    def _write(text: str, npy: dict[str, np.ndarray] | None = None, name: str = "s.toml") -> Path:
+        for fname, arr in (npy or {}).items():
+            np.save(tmp_path / fname, arr)
+        p = tmp_path / name
+        p.write_text(text)
+        return p
+
+    return _write
