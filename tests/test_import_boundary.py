@@ -24,6 +24,8 @@ CORE_MODULES = [
     "sim.record",
     "sim.report",
     "sim.drive",
+    "sim.families",
+    "sim.toml_writer",
 ]
 FORBIDDEN = ["asyncio", "socket", "serial", "cv2", "evdev", "selectors"]
 
