@@ -18,14 +18,10 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
 from sim.record import CycleRow, RecordBuilder, RunRecord
-from sim.referee import Referee
-from sim.report import EndReason, RunOutcome, build_report
+from sim.report import RunOutcome, build_report, differs_from_none
 from sim.scenario import Scenario
-from sim.tilt_sensor import SimInclinometer
-from sim.vehicle import VehicleSim
+from sim.world import SimWorld
 
 DX_FULL = 10_000.0  # DirectX axis and condition range
 DEADBAND_V = 100.0  # Table 4: the v axis deadband
@@ -45,19 +41,7 @@ def _dx(value: float, full: float) -> float:
 def drive(scenario: Scenario, *, cycle_period_s: float = 0.1) -> DriveResult:
     """Run ``scenario`` with the ``none`` behaviour; never raises on what happens to the vehicle."""
     p = scenario.vehicle
-    sim = VehicleSim(
-        p,
-        scenario.terrain,
-        scenario.motor,
-        x_m=scenario.start.x_m,
-        y_m=scenario.start.y_m,
-        yaw_rad=math.radians(scenario.start.yaw_deg),
-        ahead_m=(p.d_tr_m,),
-    )
-    incl = SimInclinometer(
-        scenario.inclinometer, sim.state, np.random.default_rng([scenario.seed, 0x1C1])
-    )
-    referee = Referee(p)
+    world = SimWorld(scenario, render=False)
     dt = scenario.motor.step_s
     steps_per_cycle = max(1, round(cycle_period_s / dt))
     period = steps_per_cycle * dt
@@ -72,16 +56,13 @@ def drive(scenario: Scenario, *, cycle_period_s: float = 0.1) -> DriveResult:
         cg_height_m=p.cg_height_m,
         d_tr_m=p.d_tr_m,
     )
-    end: EndReason = "duration"
-    final = sim.state
-    duration = 0.0
-    distance = 0.0
     v_prev = 0.0
+    interrupted = False
     try:
         for k in range(n_cycles):
             t = k * period
-            st = sim.state
-            op = scenario.operator_at(t)
+            st = world.state
+            op = world.operator()
             held = op is not None and op.deadman
             v_int = op.v_mps if op is not None and held else 0.0
             w_int = math.radians(op.omega_dps) if op is not None and held else 0.0
@@ -89,15 +70,11 @@ def drive(scenario: Scenario, *, cycle_period_s: float = 0.1) -> DriveResult:
             w_out = min(max(w_int, -w_max), w_max)
             dv = p.a_c_mps2 * period
             v_out = min(max(v_lim, v_prev - dv), v_prev + dv)
-            roll_i, pitch_i = incl.read()
-            faults = scenario.faults_at(t)
-            steps = min(steps_per_cycle, max(1, round((scenario.duration_s - t) / dt)))
-            traj = sim.advance(v_out, w_out, steps)
-            incl.update(traj)
-            judged = referee.judge(traj)
-            tip = judged.tip_index
-            distance += traj.distance_m(None if tip is None else tip + 1)
-            ahead_roll, ahead_pitch = sim.ahead[0] if sim.ahead else (math.nan, math.nan)
+            tilt = world.inclinometer()
+            roll_i, pitch_i = tilt if tilt is not None else (math.nan, math.nan)
+            faults = world.faults()
+            ahead_roll, ahead_pitch = world.truth_ahead()
+            judged = world.drive(v_out, w_out, min(period, scenario.duration_s - t))
             w = judged.worst
             builder.append(
                 CycleRow(
@@ -121,7 +98,7 @@ def drive(scenario: Scenario, *, cycle_period_s: float = 0.1) -> DriveResult:
                     omega_out_rad_s=w_out,
                     v_none_mps=v_out,
                     omega_none_rad_s=w_out,
-                    restricted=False,
+                    restricted=differs_from_none(v_out, w_out, v_out, w_out),
                     stopped=not held,
                     deadman=held,
                     true_roll_dtr_rad=ahead_roll,
@@ -143,30 +120,12 @@ def drive(scenario: Scenario, *, cycle_period_s: float = 0.1) -> DriveResult:
                     fault_link_drop="link_drop" in faults,
                 )
             )
-            final = traj.state(tip) if tip is not None else sim.state
-            if tip is not None:
-                end, duration = "turnover", float(traj.t_s[tip])
+            if world.ended:
                 break
-            if traj.off_map:
-                end = "off_map"
-                duration = float(traj.t_s[-1]) if len(traj) else t
-                break
-            duration = float(traj.t_s[-1])
             v_prev = v_out
     except KeyboardInterrupt:
-        end = "interrupted"
-        final = sim.state
-        duration = final.t_s
-    outcome = RunOutcome(
-        end_reason=end,
-        duration_s=duration,
-        distance_m=distance,
-        final_pose=(final.x_m, final.y_m, final.yaw_rad),
-        min_margin=referee.min_margin,
-        min_margin_t_s=referee.min_margin_t_s,
-        turnover_t_s=referee.turnover_t_s,
-        turnover_kind=referee.turnover_kind,
-    )
+        interrupted = True
+    outcome = world.finish("interrupted" if interrupted else "duration")
     record = builder.build()
     report = build_report(
         scenario.name, "none", scenario.duration_s, outcome, record, runner="ground-truth"

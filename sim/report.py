@@ -33,6 +33,18 @@ class RunOutcome:
     turnover_kind: str | None
 
 
+RESTRICT_V_MPS = 1e-3  # DESIGN.md §6 restricted_s thresholds
+RESTRICT_OMEGA_RAD_S = math.radians(0.1)
+
+
+def differs_from_none(v_out: float, omega_out: float, v_none: float, omega_none: float) -> bool:
+    """Whether a supervisor's output differs from what `none` would command from the same state
+    by more than 1e-3 m/s or 0.1 deg/s (a cycle that counts towards ``restricted_s``)."""
+    return (
+        abs(v_out - v_none) > RESTRICT_V_MPS or abs(omega_out - omega_none) > RESTRICT_OMEGA_RAD_S
+    )
+
+
 def _r(x: float | None, nd: int = 6) -> float | None:
     if x is None or not math.isfinite(x):
         return None

@@ -24,6 +24,7 @@ CORE_MODULES = [
     "sim.record",
     "sim.report",
     "sim.drive",
+    "sim.world",
     "sim.families",
     "sim.toml_writer",
 ]
