@@ -16,20 +16,26 @@ def _run_until(world: SimWorld, t: float) -> None:
         world.drive(0.5, 0.0, 0.1)
 
 
+def _inputs(world: SimWorld) -> tuple[bool, bool, bool]:
+    """(camera frame present, inclinometer reading present, link up) now."""
+    return world.camera_frame() is not None, world.inclinometer() is not None, world.link_up
+
+
 def test_faults_gate_the_sensors_and_the_link():
     """During camera_stall, imu_unplug and link_drop the matching input is missing, then back."""
     world = SimWorld(load_scenario(LIBRARY / "faults-flat.toml"))
-    assert world.camera_frame() is not None and world.inclinometer() is not None and world.link_up
+    assert _inputs(world) == (True, True, True)
     _run_until(world, 3.2)
-    assert world.camera_frame() is None and world.inclinometer() is not None
+    assert _inputs(world) == (False, True, True)
     _run_until(world, 4.1)
-    assert world.camera_frame() is not None
+    assert _inputs(world) == (True, True, True)
     _run_until(world, 6.3)
-    assert world.inclinometer() is None and world.link_up
+    assert _inputs(world) == (True, False, True)
     _run_until(world, 8.8)
-    assert not world.link_up and world.faults() == frozenset({"link_drop"})
+    assert _inputs(world) == (True, True, False)
+    assert world.faults() == frozenset({"link_drop"})
     _run_until(world, 9.6)
-    assert world.link_up and world.faults() == frozenset()
+    assert _inputs(world) == (True, True, True) and world.faults() == frozenset()
 
 
 def test_frames_follow_the_vehicle():
