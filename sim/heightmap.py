@@ -57,20 +57,25 @@ class Heightmap:
         iy = cy.astype(np.intp)
         tx = cx - ix
         ty = cy - iy
-        k = self._patches[iy * nx + ix]  # (..., 4): h00, dh/dtx, dh/dty, d2h/dtx dty
-        z = k[..., 0] + tx * (k[..., 1] + k[..., 3] * ty) + k[..., 2] * ty
+        i = iy * nx + ix
+        h00, dx, dy, dxy = self._patches  # flat takes: far cheaper than 2-D fancy indexing
+        z = h00.take(i) + tx * (dx.take(i) + dxy.take(i) * ty) + dy.take(i) * ty
         out: FloatArray = np.where(inside, z, np.nan)
         return out
 
     @cached_property
-    def _patches(self) -> FloatArray:
-        """Bilinear coefficients of every cell, (ny * nx, 4): one gather per sample instead of
-        four."""
+    def _patches(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """Bilinear coefficients of every cell as four flat arrays: the height at the cell's
+        corner, its slopes along x and y, and the twist term."""
         h = np.asarray(self.heights_m, dtype=np.float64)
         e = np.pad(h, ((0, 1), (0, 1)), "edge")
         h00, h01, h10, h11 = e[:-1, :-1], e[:-1, 1:], e[1:, :-1], e[1:, 1:]
-        k = np.stack([h00, h01 - h00, h10 - h00, h11 - h01 - h10 + h00], axis=-1)
-        return np.ascontiguousarray(k.reshape(-1, 4))
+        return (
+            np.ascontiguousarray(h00).ravel(),
+            np.ascontiguousarray(h01 - h00).ravel(),
+            np.ascontiguousarray(h10 - h00).ravel(),
+            np.ascontiguousarray(h11 - h01 - h10 + h00).ravel(),
+        )
 
     def grid(self) -> tuple[FloatArray, FloatArray]:
         """World x and y coordinates of every cell centre, each (ny, nx)."""

@@ -30,6 +30,8 @@ FloatArray = NDArray[np.float64]
 
 _MAX_GAP_M = 0.03  # neighbouring hits farther apart than this are not joined into one line
 _FINE_STEP_M = 0.02
+_POOL_FRAMES = 16  # noisy backgrounds drawn ahead
+_POOL_BYTES = 8 << 20
 
 
 @dataclass(frozen=True)
@@ -114,13 +116,13 @@ class LaserRenderer:
             -self._origin_b[2] / centre[2] if centre[2] < 0 else float(np.linalg.norm(centre))
         )
         self._cos_ref = max(-float(centre[2]), 0.05)
-        self._base = _background(c)
+        # A pool of noisy backgrounds, drawn once: a frame costs one copy of a random member
+        # instead of a fresh Gaussian field (frames repeat their noise only among the pool).
+        base = _background(c).astype(np.float64)
         h, w = c.height_px, c.width_px
-        # Noise is drawn once as a strip twice the frame; each frame adds a random window of it,
-        # which costs one add instead of a fresh Gaussian field.
-        noise = np.rint(self._rng.standard_normal(2 * h * w) * c.noise_std)
-        self._noise = noise.astype(np.int16) if c.noise_std > 0 else None
-        self._buf = np.empty((h, w), dtype=np.int16)
+        members = max(1, min(_POOL_FRAMES, _POOL_BYTES // (h * w))) if c.noise_std > 0 else 1
+        pool = base[None] + self._rng.standard_normal((members, h, w)) * c.noise_std
+        self._pool = np.clip(np.rint(pool), 0, 255).astype(np.uint8)
         half = max(2, math.ceil(3.5 * c.line_sigma_px))
         self._window = np.arange(-half + 1, half + 1)
 
@@ -155,31 +157,28 @@ class LaserRenderer:
     ) -> tuple[NDArray[np.uint8], FloatArray]:
         c = self.conditions
         h, w = c.height_px, c.width_px
-        if self._noise is not None:
-            off = int(self._rng.integers(0, h * w))
-            np.add(self._base, self._noise[off : off + h * w].reshape(h, w), out=self._buf)
-            img = np.clip(self._buf, 0, 255, out=self._buf).astype(np.uint8)
-        else:
-            img = np.clip(self._base, 0, 255).astype(np.uint8)
+        pick = int(self._rng.integers(0, self._pool.shape[0])) if self._pool.shape[0] > 1 else 0
+        img = self._pool[pick].copy()
         truth = np.full(w, np.nan)
         ec, er, ep = _line_samples(cols, rows, gain, ok, points_b)
         keep = (ec >= 0) & (ec < w) & (er > -0.5) & (er < h - 0.5)
         if not keep.any():
             return img, truth
         ec, er, ep = ec[keep], er[keep], ep[keep]
-        # one line piece per column, the brightest (where two overlap, at occlusion edges)
-        order = np.lexsort((ep, ec))
-        last = np.r_[ec[order][1:] != ec[order][:-1], True]
-        pick = order[last]
-        ec, er, ep = ec[pick], er[pick], ep[pick] * c.laser_peak
+        # one line piece per column, the brightest (two overlap only at occlusion edges)
+        best = np.zeros(w)
+        np.maximum.at(best, ec, ep)
+        top = ep >= best[ec]
+        ec, er, ep = ec[top], er[top], ep[top] * c.laser_peak
         if c.speckle > 0:
             ep = ep * np.fmax(1.0 + c.speckle * self._rng.standard_normal(ep.size), 0.0)
         truth[ec] = er
         rr = np.floor(er).astype(np.intp)[:, None] + self._window
         prof = ep[:, None] * np.exp((rr - er[:, None]) ** 2 * (-0.5 / c.line_sigma_px**2))
         inside = (rr >= 0) & (rr < h)
-        rr, cc = rr[inside], np.broadcast_to(ec[:, None], inside.shape)[inside]
-        img[rr, cc] = np.fmin(img[rr, cc] + prof[inside], 255.0).astype(np.uint8)
+        flat = (rr * w + ec[:, None])[inside]
+        view = img.reshape(-1)
+        view[flat] = np.fmin(view.take(flat) + prof[inside], 255.0).astype(np.uint8)
         return img, truth
 
 
@@ -191,32 +190,30 @@ def _line_samples(
     points_b: FloatArray,
 ) -> tuple[NDArray[np.intp], FloatArray, FloatArray]:
     """Integer columns with the line's row and brightness there: neighbouring hits that are close
-    in space are joined by linear interpolation; isolated hits give their own column."""
-    joined = ok[:-1] & ok[1:]
+    in space are joined by linear interpolation; a hit joined to neither neighbour is drawn in
+    its own column."""
     gap = np.linalg.norm(points_b[1:] - points_b[:-1], axis=1)
-    joined &= np.nan_to_num(gap, nan=np.inf) < _MAX_GAP_M
-    i = np.nonzero(joined)[0]
-    c0, c1 = cols[i], cols[i + 1]
-    lo = np.ceil(np.fmin(c0, c1)).astype(np.intp)
-    hi = np.ceil(np.fmax(c0, c1)).astype(np.intp)  # half-open: shared endpoints drawn once
-    n = np.maximum(hi - lo, 0)
-    pair = np.repeat(np.arange(i.size), n)
-    starts = np.cumsum(n) - n
-    col = np.repeat(lo, n) + (np.arange(pair.size) - np.repeat(starts, n))
-    span = (c1 - c0)[pair]
-    f = np.where(span != 0, (col - c0[pair]) / np.where(span != 0, span, 1.0), 0.0)
-    j = i[pair]
-    row = rows[j] + f * (rows[j + 1] - rows[j])
-    peak = gain[j] + f * (gain[j + 1] - gain[j])
-    # hits joined to neither neighbour
-    left = np.r_[False, joined]
-    right = np.r_[joined, False]
-    lone = np.nonzero(ok & ~left & ~right)[0]
-    return (
-        np.concatenate([col, np.rint(cols[lone]).astype(np.intp)]),
-        np.concatenate([row, rows[lone]]),
-        np.concatenate([peak, gain[lone]]),
-    )
+    joined = ok[:-1] & ok[1:] & (gap < _MAX_GAP_M)  # NaN gaps compare False
+    linked = np.r_[joined, False] | np.r_[False, joined]
+    lone = np.nonzero(ok & ~linked)[0]
+    a = np.concatenate([np.nonzero(joined)[0], lone])
+    b = np.concatenate([np.nonzero(joined)[0] + 1, lone])
+    if a.size == 0:
+        empty = np.zeros(0)
+        return np.zeros(0, dtype=np.intp), empty, empty
+    c0, c1 = cols[a], cols[b]
+    single = a == b
+    lo = np.where(single, np.rint(c0), np.ceil(np.fmin(c0, c1)))
+    hi = np.where(single, lo + 1, np.ceil(np.fmax(c0, c1)))  # half-open: shared ends drawn once
+    width = int((hi - lo).max())
+    grid = lo[:, None] + np.arange(max(width, 1))  # (pairs, columns per pair)
+    span = np.where(single, 1.0, c1 - c0)[:, None]
+    f = np.where(single[:, None], 0.0, (grid - c0[:, None]) / span)
+    valid = grid < hi[:, None]
+    r0, g0 = rows[a][:, None], gain[a][:, None]
+    row = r0 + f * (rows[b][:, None] - r0)
+    peak = g0 + f * (gain[b][:, None] - g0)
+    return grid[valid].astype(np.intp), row[valid], peak[valid]
 
 
 def _background(c: RenderConditions) -> NDArray[np.int16]:
