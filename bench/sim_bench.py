@@ -44,12 +44,7 @@ RENDER_SCENARIOS = ("benign-hills", "rock-under-track", "path1", "side-slope-tur
 def _states(s: Scenario, seconds: float) -> list[VehicleState]:
     """The true states, one per cycle, of the first ``seconds`` of the ground-truth run."""
     rec = drive(s).record
-    n = min(len(rec), round(seconds / rec.cycle_period_s))
-    cols = ("t_s", "x_m", "y_m", "yaw_rad", "z_m", "roll_rad", "pitch_rad", "v_mps", "omega_rad_s")
-    return [
-        VehicleState(*(float(rec[c][i]) for c in cols), float(rec["a_mps2"][i]), 0.0)
-        for i in range(n)
-    ]
+    return [rec.state(i) for i in range(min(len(rec), round(seconds / rec.cycle_period_s)))]
 
 
 def _median_ms(fn: Any, items: list[Any], repeats: int = 3) -> tuple[float, float]:

@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from common.files import atomic_write_bytes
+from sim.vehicle import VehicleState
 
 NAN = math.nan
 
@@ -100,6 +101,28 @@ class RunRecord:
 
     def __len__(self) -> int:
         return len(self._columns["t_s"])
+
+    def state(self, i: int) -> VehicleState:
+        """The true vehicle state at the start of cycle ``i``."""
+        c = self._columns
+        return VehicleState(
+            *(
+                float(c[name][i])
+                for name in (
+                    "t_s",
+                    "x_m",
+                    "y_m",
+                    "yaw_rad",
+                    "z_m",
+                    "roll_rad",
+                    "pitch_rad",
+                    "v_mps",
+                    "omega_rad_s",
+                    "a_mps2",
+                    "vw_mps2",
+                )
+            )
+        )
 
     @property
     def cycle_period_s(self) -> float:

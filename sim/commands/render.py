@@ -59,20 +59,7 @@ def _state(args: argparse.Namespace) -> VehicleState:
 
     rec = drive(s).record
     t = rec["t_s"]
-    i = int(min(range(len(t)), key=lambda j: abs(t[j] - args.t_s)))
-    return VehicleState(
-        float(t[i]),
-        float(rec["x_m"][i]),
-        float(rec["y_m"][i]),
-        float(rec["yaw_rad"][i]),
-        float(rec["z_m"][i]),
-        float(rec["roll_rad"][i]),
-        float(rec["pitch_rad"][i]),
-        float(rec["v_mps"][i]),
-        float(rec["omega_rad_s"][i]),
-        float(rec["a_mps2"][i]),
-        float(rec["vw_mps2"][i]),
-    )
+    return rec.state(int(min(range(len(t)), key=lambda j: abs(t[j] - args.t_s))))
 
 
 def run(args: argparse.Namespace) -> int:
