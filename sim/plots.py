@@ -111,8 +111,17 @@ def plot_path(record: RunRecord, terrain: Heightmap, path: str | Path, *, dpi: i
     x, y = record["x_m"], record["y_m"]
     x0, x1, y0, y1 = terrain.extent_m
     margin = 1.0
-    lo_x, hi_x = max(x0, float(np.nanmin(x)) - margin), min(x1, float(np.nanmax(x)) + margin)
-    lo_y, hi_y = max(y0, float(np.nanmin(y)) - margin), min(y1, float(np.nanmax(y)) + margin)
+    lo_x, hi_x = float(np.nanmin(x)) - margin, float(np.nanmax(x)) + margin
+    lo_y, hi_y = float(np.nanmin(y)) - margin, float(np.nanmax(y)) + margin
+    # keep the picture from becoming a thin strip: the short side at least half the long one
+    for lo, hi, other in ((lo_x, hi_x, hi_y - lo_y), (lo_y, hi_y, hi_x - lo_x)):
+        grow = max(0.0, 0.5 * other - (hi - lo)) / 2
+        if lo is lo_x:
+            lo_x, hi_x = lo - grow, hi + grow
+        else:
+            lo_y, hi_y = lo - grow, hi + grow
+    lo_x, hi_x = max(x0, lo_x), min(x1, hi_x)
+    lo_y, hi_y = max(y0, lo_y), min(y1, hi_y)
     res = terrain.resolution_m
     ix = slice(int((lo_x - x0) / res), math.ceil((hi_x - x0) / res) + 1)
     iy = slice(int((lo_y - y0) / res), math.ceil((hi_y - y0) / res) + 1)
@@ -123,13 +132,18 @@ def plot_path(record: RunRecord, terrain: Heightmap, path: str | Path, *, dpi: i
         y0 + iy.start * res,
         y0 + (iy.start + h.shape[0] - 1) * res,
     )
-    gy, gx = np.gradient(h, res)
-    shade = np.clip(0.6 - 0.7 * (gx - gy) / np.sqrt(1 + gx * gx + gy * gy), 0, 1)
+    from matplotlib.colors import LightSource, Normalize
+
     span = max(extent[1] - extent[0], extent[3] - extent[2])
-    fig, ax = plt.subplots(figsize=(7.0, 7.0 * (extent[3] - extent[2]) / span + 1.0))
-    im = ax.imshow(h, origin="lower", extent=extent, cmap="terrain", alpha=0.9)
-    ax.imshow(shade, origin="lower", extent=extent, cmap="gray", alpha=0.35)
-    fig.colorbar(im, ax=ax, label="height [m]", shrink=0.8)
+    fig, ax = plt.subplots(figsize=(7.5, 6.5 * (extent[3] - extent[2]) / span + 1.2))
+    norm = Normalize(float(h.min()), float(h.max()) + 1e-6)
+    cmap = plt.get_cmap("gist_earth")
+    relief = LightSource(azdeg=315, altdeg=35).shade(
+        h[::-1], cmap=cmap, norm=norm, blend_mode="soft", vert_exag=3.0, dx=res, dy=res
+    )
+    ax.imshow(relief, extent=extent)
+    sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
+    fig.colorbar(sm, ax=ax, label="height [m]", shrink=0.8)
     ax.plot(x, y, "k-", lw=1.2, label="path")
     restricted = record["restricted"]
     if restricted.any():
