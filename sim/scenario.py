@@ -17,6 +17,7 @@ import bisect
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any, Literal
 
@@ -110,9 +111,13 @@ class Scenario:
     features: tuple[Feature, ...] = ()
     source: str = "<scenario>"
 
+    @cached_property
+    def _operator_times(self) -> tuple[float, ...]:
+        return tuple(s.t_s for s in self.operator)
+
     def operator_at(self, t_s: float) -> OperatorStep | None:
         """The operator's step in force at ``t_s`` (None before the first one: hands off)."""
-        i = bisect.bisect_right([s.t_s for s in self.operator], t_s + 1e-9) - 1
+        i = bisect.bisect_right(self._operator_times, t_s + 1e-9) - 1
         return self.operator[i] if i >= 0 else None
 
     def faults_at(self, t_s: float) -> frozenset[str]:

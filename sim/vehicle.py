@@ -110,8 +110,8 @@ class Trajectory:
         )
 
     def distance_m(self, upto: int | None = None) -> float:
-        """Integral of |v| dt over the steps (trapezoid per step needs the start; |v_end|*dt is exact
-        enough at 100 Hz and keeps trajectories independent)."""
+        """Integral of |v| dt over the first ``upto`` steps (all by default), each step counted at
+        its end speed."""
         v = self.v_mps if upto is None else self.v_mps[:upto]
         return float(np.abs(v).sum() * self.step_s)
 
