@@ -61,7 +61,8 @@ class LaserHits:
 
 class _MaxMap:
     """Block maxima of a heightmap, dilated so that one lookup at a segment's midpoint bounds every
-    bilinear sample the segment can take (plus block minima, to bound where a ray must have hit)."""
+    bilinear sample the segment can take (and the map's lowest height, which bounds how far a
+    descending ray can go before it must have hit)."""
 
     def __init__(self, terrain: Heightmap, segment_m: float) -> None:
         self.terrain = terrain
