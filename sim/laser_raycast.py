@@ -121,38 +121,43 @@ def max_map(terrain: Heightmap) -> _MaxMap:
 
 
 def _candidates(
-    mm: _MaxMap, start: FloatArray, direction: FloatArray, length: FloatArray
+    mm: _MaxMap, origin: FloatArray, direction: FloatArray, length: FloatArray
 ) -> BoolArray:
-    """(rays, segments) mask of coarse segments along start + t*direction, t in [0, length],
-    that could touch the terrain."""
+    """(rays, segments) mask of the coarse segments along origin + t*direction, t in
+    [0, length], that could touch the terrain."""
     seg = mm.segment_m
     longest = float(length.max()) if length.size else 0.0
     n = max(1, math.ceil(longest / seg))
     t0 = np.arange(n) * seg
-    px = start[:, 0:1] + (t0 + 0.5 * seg) * direction[:, 0:1]
-    py = start[:, 1:2] + (t0 + 0.5 * seg) * direction[:, 1:2]
+    mid = t0 + 0.5 * seg
+    px = origin[0] + direction[:, 0:1] * mid
+    py = origin[1] + direction[:, 1:2] * mid
     dz = direction[:, 2:3]
-    z_low = start[:, 2:3] + t0 * dz + np.fmin(dz, 0.0) * seg
+    z_low = origin[2] + dz * t0 + np.fmin(dz, 0.0) * seg
     cand: BoolArray = (z_low <= mm.lookup(px, py)) & (t0 < length[:, None])
     return cand
+
+
+_SPACINGS: dict[tuple[float, int], FloatArray] = {}
 
 
 def _fine_clearance(
     terrain: Heightmap,
     *,
-    start: FloatArray,
+    origin: FloatArray,
     direction: FloatArray,
-    ray_idx: NDArray[np.intp],
     t_begin: FloatArray,
     seg: float,
     k: int,
 ) -> tuple[FloatArray, FloatArray]:
-    """Clearance above the terrain at k + 1 evenly spaced points of each (ray, segment) pair."""
-    ts = t_begin[:, None] + np.linspace(0.0, seg, k + 1)
-    o = start[ray_idx]
-    d = direction[ray_idx]
-    clearance: FloatArray = (o[:, 2:3] + ts * d[:, 2:3]) - terrain.sample(
-        o[:, 0:1] + ts * d[:, 0:1], o[:, 1:2] + ts * d[:, 1:2]
+    """Clearance above the terrain at k + 1 evenly spaced points over [t_begin, t_begin + seg]
+    of each ray (one row per ray of ``direction``)."""
+    spacing = _SPACINGS.get((seg, k))
+    if spacing is None:
+        spacing = _SPACINGS.setdefault((seg, k), np.linspace(0.0, seg, k + 1))
+    ts = t_begin[:, None] + spacing
+    clearance: FloatArray = (origin[2] + ts * direction[:, 2:3]) - terrain.sample(
+        origin[0] + ts * direction[:, 0:1], origin[1] + ts * direction[:, 1:2]
     )
     return clearance, ts
 
@@ -170,13 +175,12 @@ def march(
     mm = max_map(terrain)
     rays = dirs_w.shape[0]
     o = np.asarray(origin_w, dtype=np.float64)
-    start = np.broadcast_to(o, (rays, 3))
     # A descending ray is below every terrain point once it passes the map's lowest height, so
     # nothing beyond that can be its first crossing.
     dz = dirs_w[:, 2]
     with np.errstate(divide="ignore", invalid="ignore"):
         floor_t = np.where(dz < 0, (o[2] - mm.min_height) / -dz + mm.segment_m, np.inf)
-    todo = _candidates(mm, start, dirs_w, np.minimum(floor_t, max_range_m))
+    todo = _candidates(mm, o, dirs_w, np.minimum(floor_t, max_range_m))
     seg = mm.segment_m
     k = _WINDOW_SEGMENTS * max(1, math.ceil(seg / step_m))
     dt = _WINDOW_SEGMENTS * seg / k
@@ -192,9 +196,8 @@ def march(
         first_seg = np.argmax(todo[live], axis=1)
         clear, ts = _fine_clearance(
             terrain,
-            start=start,
-            direction=dirs_w,
-            ray_idx=live,
+            origin=o,
+            direction=dirs_w[live],
             t_begin=first_seg * seg,
             seg=_WINDOW_SEGMENTS * seg,
             k=k,
@@ -233,9 +236,9 @@ def visible_from(
         return out
     dirs = seg_vec[idx] / np.maximum(length[idx], 1e-12)[:, None]
     reach = np.maximum(length[idx] - _END_TOLERANCE_STEPS * step_m, 0.0)
-    start = np.broadcast_to(np.asarray(eye_w, dtype=np.float64), (idx.size, 3))
+    eye = np.asarray(eye_w, dtype=np.float64)
     mm = max_map(terrain)
-    cand = _candidates(mm, start, dirs, reach)
+    cand = _candidates(mm, eye, dirs, reach)
     ray_idx, seg_idx = np.nonzero(cand)
     out[idx] = True
     if ray_idx.size:
@@ -243,9 +246,8 @@ def visible_from(
         k = max(1, math.ceil(seg / step_m))
         clear, ts = _fine_clearance(
             terrain,
-            start=start,
-            direction=dirs,
-            ray_idx=ray_idx,
+            origin=eye,
+            direction=dirs[ray_idx],
             t_begin=(seg_idx * seg).astype(np.float64),
             seg=seg,
             k=k,

@@ -194,7 +194,9 @@ def _line_samples(
     its own column."""
     gap = np.linalg.norm(points_b[1:] - points_b[:-1], axis=1)
     joined = ok[:-1] & ok[1:] & (gap < _MAX_GAP_M)  # NaN gaps compare False
-    linked = np.r_[joined, False] | np.r_[False, joined]
+    linked = np.zeros(ok.shape, dtype=bool)
+    linked[:-1] |= joined
+    linked[1:] |= joined
     lone = np.nonzero(ok & ~linked)[0]
     a = np.concatenate([np.nonzero(joined)[0], lone])
     b = np.concatenate([np.nonzero(joined)[0] + 1, lone])
