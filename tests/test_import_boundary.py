@@ -41,6 +41,19 @@ CORE_MODULES = [
     "rcs.input.joystick",
     "rcs.input.keyboard",
     "rcs.input.config",
+    "sim.terrain_features",
+    "sim.scenario",
+    "sim.vehicle",
+    "sim.resting",
+    "sim.tilt_sensor",
+    "sim.referee",
+    "sim.render",
+    "sim.record",
+    "sim.report",
+    "sim.drive",
+    "sim.world",
+    "sim.families",
+    "sim.toml_writer",
 ]
 FORBIDDEN = ["asyncio", "socket", "serial", "cv2", "evdev", "selectors"]
 
