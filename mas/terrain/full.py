@@ -1,0 +1,463 @@
+"""``full`` terrain mode: a rolling local terrain model and the predicted attitude along the
+whole sensed corridor (DESIGN.md §3, "The full mode fixes these").
+
+Each cycle:
+1. integrate the planar pose (x, y, yaw) and height in odometry coordinates from v, omega and
+   the (acceleration-compensated) pitch;
+2. level the laser points with the inclinometer attitude and write them into the height grid,
+   bridging the strip between consecutive lines (and small gaps along a line), never across
+   occlusions or long jumps;
+3. fill the footprint, and the blind zone in front while standing (paper assumption 2), with the
+   current attitude (FILLED);
+4. evaluate the rigid-track resting pose every few cm along the arc of the commanded (or
+   current) curvature, ahead to the end of the sensed terrain and behind for reversing;
+5. pick at most 8 samples (mas.terrain.selection) and the unknown / sensed / behind distances.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mas.inclinometer.compensation import AttitudeCompensator
+from mas.terrain.config import TerrainConfig
+from mas.terrain.corridor import CorridorPoses, PoseEvaluator, arc_poses, path_distances
+from mas.terrain.grid import HeightGrid
+from mas.terrain.health import SensorHealth
+from mas.terrain.selection import select_samples
+from vehicle.params import VehicleParams
+from vehicle.prediction import SampleFlag, TerrainPrediction, TerrainSample, TerrainStatus
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+
+@dataclass(frozen=True)
+class CorridorProfile:
+    """Every pose evaluated this cycle (for tests, the console and logs).
+
+    Index 0 is the current pose, then ahead by increasing distance, then behind likewise.
+    """
+
+    distance_m: FloatArray  # signed path distance
+    roll_rad: FloatArray  # NaN = unknown
+    pitch_rad: FloatArray
+    flags: NDArray[np.int64]
+    x_m: FloatArray  # odometry-frame pose
+    y_m: FloatArray
+    yaw_rad: FloatArray
+
+
+@dataclass
+class FullStats:
+    cycles: int = 0
+    lines: int = 0  # cycles with a usable line written
+    no_line: int = 0  # cycles without one
+    bad_input: int = 0  # non-finite odometry, bad shapes, time going backwards, bad CG height
+    recentres: int = 0
+    bridged_points: int = 0
+    last_status: str = field(default="UNKNOWN")
+
+
+class FullTerrainModel:
+    """The ``full`` mode. Pure: all inputs are arguments, including ``now``."""
+
+    mode = "full"
+
+    def __init__(
+        self,
+        vehicle: VehicleParams,
+        cfg: TerrainConfig | None = None,
+        *,
+        compensation_tau_s: float | None = None,
+    ) -> None:
+        self.p = vehicle
+        self.cfg = cfg or TerrainConfig()
+        c = self.cfg
+        self.grid = HeightGrid(c.cell_m, c.window_m)
+        self._hw = vehicle.track_width_m / 2.0
+        self._poses = PoseEvaluator(vehicle.track_length_m, c.track_step_m, self._hw, c.cell_m)
+        fx = np.linspace(
+            -vehicle.track_length_m / 2,
+            vehicle.track_length_m / 2,
+            math.ceil(vehicle.track_length_m / (0.7 * c.cell_m)) + 1,
+        )
+        self._foot_b = np.stack(
+            (
+                np.concatenate((fx, fx)),
+                np.concatenate((np.full(fx.size, self._hw), np.full(fx.size, -self._hw))),
+            )
+        )  # (2, F): body (x, y) of the cells under both tracks
+        self._t_cache: dict[int, FloatArray] = {}
+        self._h_ahead = np.arange(1, int(c.max_ahead_m / c.path_step_m + 1e-9) + 1) * c.path_step_m
+        n_back = int(c.max_behind_m / c.behind_step_m + 1e-9)
+        self._h_behind = -np.arange(1, n_back + 1) * c.behind_step_m
+        self._comp = (
+            AttitudeCompensator(compensation_tau_s) if compensation_tau_s is not None else None
+        )
+        # pose in odometry coordinates
+        self.x_m = 0.0
+        self.y_m = 0.0
+        self.yaw_rad = 0.0
+        self.z_m = 0.0
+        self._last_t: float | None = None
+        self._last_v = 0.0
+        self._last_w = 0.0
+        self._att: tuple[float, float] | None = None  # last good compensated (roll, pitch)
+        self._prev_line: FloatArray | None = None  # last cycle's line, world frame
+        self._last_line_t: float | None = None
+        self._line_near_m = math.inf  # body x of the current line's nearest point
+        self._line_far_h = 0.0  # horizontal reach of the sensed terrain ahead
+        self._startup_filled = False
+        self.profile: CorridorProfile | None = None
+        self.stats = FullStats()
+
+    # ------------------------------------------------------------------ public
+
+    def update(  # noqa: PLR0917 (the per-cycle contract: one positional per input)
+        self,
+        now: float,
+        points_b: FloatArray,
+        v_mps: float,
+        omega_rad_s: float,
+        roll_rad: float,
+        pitch_rad: float,
+        *,
+        path_curvature_per_m: float | None = None,
+        reverse: bool | None = None,
+        cg_height_m: float | None = None,
+        camera: SensorHealth = SensorHealth.OK,
+        inclinometer: SensorHealth = SensorHealth.OK,
+    ) -> TerrainPrediction:
+        """One cycle.
+
+        ``path_curvature_per_m``: curvature of the commanded path (default omega / v);
+        ``reverse``: the next motion is backwards (default v < 0); ``cg_height_m``: the live CG
+        height for ranking samples; ``camera`` / ``inclinometer``: the drivers' health.
+        """
+        self.stats.cycles += 1
+        if not (math.isfinite(now) and math.isfinite(v_mps) and math.isfinite(omega_rad_s)):
+            self.stats.bad_input += 1
+            return self._finish(TerrainPrediction.unknown(TerrainStatus.FAULT))
+        p = self.p
+        if cg_height_m is not None:
+            if math.isfinite(cg_height_m) and 0 < cg_height_m <= 5:
+                p = p.with_cg_height(cg_height_m)
+            else:
+                self.stats.bad_input += 1
+        dt = 0.0 if self._last_t is None else now - self._last_t
+        if dt < 0:
+            self.stats.bad_input += 1
+            dt = 0.0
+        self._last_t = now if self._last_t is None else max(now, self._last_t)
+
+        att = self._attitude(
+            now, roll=roll_rad, pitch=pitch_rad, v=v_mps, w=omega_rad_s, health=inclinometer
+        )
+        self._integrate(dt, v_mps, omega_rad_s, att)
+        if self.grid.follow(self.x_m, self.y_m):
+            self.stats.recentres += 1
+        r_wb = _rotation(att[0], att[1], self.yaw_rad) if att is not None else None
+
+        line = self._usable_line(points_b) if camera == SensorHealth.OK else None
+        if r_wb is not None:
+            if line is not None and self._should_fill_blind_zone(v_mps):
+                self._fill_blind_zone(line, r_wb)
+                self._startup_filled = True
+            self._write(now, line, r_wb)
+        if line is None or r_wb is None:
+            self._prev_line = None
+            self.stats.no_line += 1
+            self._line_near_m = math.inf
+            self._line_far_h = max(0.0, self._line_far_h - abs(v_mps) * dt)
+
+        kappa = self._curvature(v_mps, omega_rad_s, path_curvature_per_m)
+        going_back = (v_mps < -self.cfg.standing_speed_mps) if reverse is None else reverse
+        poses = self._evaluate(kappa)
+        pitch_now = att[1] if att is not None else 0.0
+        na = poses.h_m.size - 1 - self._h_behind.size
+        known = poses.known
+        dist = path_distances(poses.h_m, poses.pitch_rad, pitch_now, na)
+        ahead_d, sensed_d = _reach(dist[1 : 1 + na], known[1 : 1 + na])
+        behind_d, _ = _reach(-dist[1 + na :], known[1 + na :])
+        flags = self._flags(poses, dist)
+        self.profile = CorridorProfile(
+            dist, poses.roll_rad, poses.pitch_rad, flags, poses.x_m, poses.y_m, poses.yaw_rad
+        )
+
+        current = self._current(att, poses)
+        samples: tuple[TerrainSample, ...] = ()
+        if current is not None:
+            samples = select_samples(
+                p,
+                current,
+                dist,
+                poses.roll_rad,
+                pitch_rad=poses.pitch_rad,
+                flags=flags,
+                v_mps=v_mps,
+                reverse=going_back,
+                reach_ahead_m=ahead_d,
+                reach_behind_m=behind_d,
+            )
+        status = self._status(now, camera, inclinometer, att, ahead_d)
+        return self._finish(TerrainPrediction(status, samples, ahead_d, sensed_d, behind_d))
+
+    @property
+    def pose(self) -> tuple[float, float, float, float]:
+        """(x, y, yaw, z) of the vehicle in odometry coordinates."""
+        return self.x_m, self.y_m, self.yaw_rad, self.z_m
+
+    # ------------------------------------------------------------------ steps
+
+    def _finish(self, pred: TerrainPrediction) -> TerrainPrediction:
+        self.stats.last_status = pred.status.name
+        return pred
+
+    def _attitude(
+        self,
+        now: float,
+        *,
+        roll: float,
+        pitch: float,
+        v: float,
+        w: float,
+        health: SensorHealth,
+    ) -> tuple[float, float] | None:
+        if health != SensorHealth.OK or not (math.isfinite(roll) and math.isfinite(pitch)):
+            if self._comp is not None:
+                self._comp.reset()
+            return None
+        if self._comp is not None:
+            roll, pitch = self._comp.update(now, roll, pitch, v, w)
+        self._att = (roll, pitch)
+        return roll, pitch
+
+    def _integrate(self, dt: float, v: float, w: float, att: tuple[float, float] | None) -> None:
+        if dt > 0:
+            ds = 0.5 * (self._last_v + v) * dt
+            dyaw = 0.5 * (self._last_w + w) * dt
+            pitch = (att or self._att or (0.0, 0.0))[1]
+            dh = ds * math.cos(pitch)
+            heading = self.yaw_rad + 0.5 * dyaw
+            self.x_m += dh * math.cos(heading)
+            self.y_m += dh * math.sin(heading)
+            self.z_m -= ds * math.sin(pitch)  # positive pitch is nose down: forward descends
+            self.yaw_rad = math.remainder(self.yaw_rad + dyaw, math.tau)
+        self._last_v, self._last_w = v, w
+
+    def _usable_line(self, points_b: FloatArray) -> tuple[FloatArray, BoolArray] | None:
+        """The points and their valid rows, or None when there are too few."""
+        pts = np.asarray(points_b, dtype=np.float64)
+        if pts.ndim != 2 or pts.shape[1] != 3:
+            if pts.size:
+                self.stats.bad_input += 1
+            return None
+        valid = np.isfinite(pts[:, 0] + pts[:, 1] + pts[:, 2])
+        if int(np.count_nonzero(valid)) < self.cfg.min_line_points:
+            return None
+        return pts, valid
+
+    def _write(
+        self, now: float, line: tuple[FloatArray, BoolArray] | None, r_wb: FloatArray
+    ) -> None:
+        """This cycle's grid writes: the footprint (FILLED), then the bridged strip, then the
+        measured points, all indexed in one pass."""
+        xy0 = np.array([[self.x_m], [self.y_m]])
+        foot_xy = r_wb[:2, :2] @ self._foot_b + xy0
+        foot_z = r_wb[2, :2] @ self._foot_b + self.z_m
+        if line is None:
+            self.grid.write_filled(self.grid.flat_index(foot_xy[0], foot_xy[1]), foot_z)
+            self.grid.clear_border()
+            return
+        line_b, valid = line
+        world = line_b @ r_wb.T + np.array([self.x_m, self.y_m, self.z_m])
+        meas = world[valid]
+        bridged = self._bridges(world, valid, meas)
+        nf, nb = foot_z.size, bridged.shape[0]
+        idx = self.grid.flat_index(
+            np.concatenate((foot_xy[0], bridged[:, 0], meas[:, 0])),
+            np.concatenate((foot_xy[1], bridged[:, 1], meas[:, 1])),
+        )
+        self.grid.write_filled(idx[:nf], foot_z)
+        if nb:
+            self.grid.write_bridged(idx[nf : nf + nb], bridged[:, 2])
+        self.grid.write_measured(idx[nf + nb :], meas[:, 2])
+        self.grid.clear_border()
+        self._prev_line = world
+        self._last_line_t = now
+        self.stats.lines += 1
+        xb = line_b[valid, 0]
+        self._line_near_m = float(xb.min())
+        # how far ahead the corridor is sensed: the line between (and just outside) the tracks;
+        # its ends can reach metres away on a side slope, which says nothing about the path
+        central = xb[np.abs(line_b[valid, 1]) <= self._hw + 0.1]
+        far = float(central.max()) if central.size else float(np.median(xb))
+        self._line_far_h = far * math.cos((self._att or (0.0, 0.0))[1])
+
+    def _bridges(self, world: FloatArray, valid: BoolArray, meas: FloatArray) -> FloatArray:
+        """(M, 3) points on the segments that are safe to interpolate: the same camera column
+        in consecutive lines (the strip the line swept), and neighbouring points of a line more
+        than a cell apart. Longer or steeper segments are occlusions or jumps: left unknown."""
+        c = self.cfg
+        parts = []
+        prev = self._prev_line
+        if prev is not None and prev.shape == world.shape:
+            both = valid & np.isfinite(prev[:, 0])
+            a, b = prev[both], world[both]
+            if a.shape[0] > 2:
+                # columns closer than half a cell sweep the same cells: thin them out
+                span = math.hypot(*(b[-1, :2] - b[0, :2]).tolist())
+                stride = max(1, int(0.5 * c.cell_m * (a.shape[0] - 1) / max(span, 1e-9)))
+                a, b = a[::stride], b[::stride]
+            parts.append(self._segments(a, b - a))
+        if meas.shape[0] > 1:
+            d = meas[1:] - meas[:-1]
+            gap = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] > c.cell_m * c.cell_m
+            if gap.any():
+                parts.append(self._segments(meas[:-1][gap], d[gap]))
+        parts = [q for q in parts if q.shape[0]]
+        if not parts:
+            return np.empty((0, 3))
+        out = parts[0] if len(parts) == 1 else np.concatenate(parts)
+        self.stats.bridged_points += out.shape[0]
+        return out
+
+    def _segments(self, a: FloatArray, d: FloatArray) -> FloatArray:
+        """Interior points every cell along segments a -> a + d that pass the bridging test."""
+        c = self.cfg
+        length = np.hypot(d[:, 0], d[:, 1])
+        ok = (
+            (length > c.cell_m)
+            & (length <= c.bridge_max_m)
+            & (np.abs(d[:, 2]) <= c.bridge_max_dz_m)
+        )
+        if not ok.any():
+            return np.empty((0, 3))
+        a, d = a[ok], d[ok]
+        k = math.ceil(float(length[ok].max()) / c.cell_m)
+        t = self._t_cache.get(k)
+        if t is None:
+            t = self._t_cache.setdefault(k, np.linspace(0.0, 1.0, k + 1)[1:-1, None])
+        pts = a[:, None, :] + t * d[:, None, :]
+        out: FloatArray = pts.reshape(-1, 3)
+        return out
+
+    def _fill(self, r_wb: FloatArray, xb: FloatArray, yb: FloatArray) -> None:
+        """Never-sensed cells at body (xb, yb) take the current contact plane (Z_b = 0)."""
+        x = self.x_m + r_wb[0, 0] * xb + r_wb[0, 1] * yb
+        y = self.y_m + r_wb[1, 0] * xb + r_wb[1, 1] * yb
+        z = self.z_m + r_wb[2, 0] * xb + r_wb[2, 1] * yb
+        self.grid.write_filled(self.grid.flat_index(x, y), z)
+        self.grid.clear_border()
+
+    def _should_fill_blind_zone(self, v: float) -> bool:
+        mode = self.cfg.blind_zone_fill
+        if mode == "off":
+            return False
+        if mode == "standing" and abs(v) < self.cfg.standing_speed_mps:
+            return True
+        return not self._startup_filled
+
+    def _fill_blind_zone(self, line: tuple[FloatArray, BoolArray], r_wb: FloatArray) -> None:
+        """Paper assumption 2: the unseen ground between the tracks and the line is as the
+        vehicle's own contact plane."""
+        line_b, valid = line
+        yl = line_b[valid, 1]
+        xl = line_b[valid, 0]
+        order = np.argsort(yl)
+        yl, xl = yl[order], xl[order]
+        cell = self.cfg.cell_m
+        ys = np.arange(yl[0], yl[-1] + 1e-9, 0.7 * cell)
+        x_end = np.interp(ys, yl, xl)
+        xs = np.arange(-self.p.track_length_m / 2.0, float(x_end.max()) + 1e-9, 0.7 * cell)
+        gx, gy = np.meshgrid(xs, ys)
+        inside = gx < x_end[:, None]
+        self._fill(r_wb, gx[inside], gy[inside])
+
+    def _curvature(self, v: float, w: float, commanded: float | None) -> float:
+        limit = 1.0 / self._hw  # tighter than pivoting about one track is not a path
+        if commanded is not None and math.isfinite(commanded):
+            k = commanded
+        elif abs(v) > self.cfg.standing_speed_mps:
+            k = w / v
+        else:
+            k = 0.0
+        return max(-limit, min(limit, k))
+
+    def _evaluate(self, kappa: float) -> CorridorPoses:
+        reach = self._line_far_h - self.p.track_length_m / 2.0 + 2 * self.cfg.path_step_m
+        na = int(np.searchsorted(self._h_ahead, max(reach, self.cfg.path_step_m), side="right"))
+        h = np.concatenate(([0.0], self._h_ahead[:na], self._h_behind))
+        x, y, yaw = arc_poses(self.x_m, self.y_m, self.yaw_rad, kappa, h)
+        return self._poses.evaluate(self.grid, x_m=x, y_m=y, yaw_rad=yaw, h_m=h)
+
+    def _flags(self, poses: CorridorPoses, dist: FloatArray) -> NDArray[np.int64]:
+        out_of_view = (dist > 0) & (poses.h_m < self._line_near_m - self.p.track_length_m / 2.0)
+        flags = out_of_view * int(SampleFlag.REMEMBERED)
+        flags += (dist < 0) * int(SampleFlag.BEHIND)
+        flags += poses.filled * int(SampleFlag.FILLED)
+        return flags
+
+    def _current(
+        self, att: tuple[float, float] | None, poses: CorridorPoses
+    ) -> TerrainSample | None:
+        if att is not None:
+            return TerrainSample(0.0, att[0], att[1], SampleFlag.CURRENT)
+        roll, pitch = float(poses.roll_rad[0]), float(poses.pitch_rad[0])
+        if math.isfinite(roll) and math.isfinite(
+            pitch
+        ):  # no inclinometer: the remembered footprint
+            return TerrainSample(0.0, roll, pitch, SampleFlag.CURRENT | SampleFlag.REMEMBERED)
+        return None
+
+    def _status(
+        self,
+        now: float,
+        camera: SensorHealth,
+        inclinometer: SensorHealth,
+        att: tuple[float, float] | None,
+        ahead_m: float,
+    ) -> TerrainStatus:
+        if SensorHealth.FAULT in (camera, inclinometer):
+            return TerrainStatus.FAULT
+        if SensorHealth.STALE in (camera, inclinometer):
+            return TerrainStatus.STALE
+        if att is None:
+            return TerrainStatus.FAULT  # the inclinometer says OK but sends no finite attitude
+        if self._last_line_t is None or now - self._last_line_t > self.cfg.line_dropout_s:
+            return TerrainStatus.UNKNOWN
+        if ahead_m <= 0:
+            return TerrainStatus.UNKNOWN
+        return TerrainStatus.OK
+
+
+def _rotation(roll: float, pitch: float, yaw: float) -> FloatArray:
+    """vehicle.frames.rotation (Rz Ry Rx) in closed form: one array instead of five."""
+    cr, sr = math.cos(roll), math.sin(roll)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+def _reach(dist: FloatArray, known: BoolArray) -> tuple[float, float]:
+    """(contiguously known distance from the vehicle, farthest known distance) along one side,
+    whose poses are in order of increasing distance."""
+    k = known.tolist()
+    if not k:
+        return 0.0, 0.0
+    d = dist.tolist()
+    far = max((di for di, ki in zip(d, k, strict=True) if ki), default=0.0)
+    if all(k):
+        return d[-1], far
+    first = k.index(False)
+    return (d[first - 1] if first > 0 else 0.0), far
