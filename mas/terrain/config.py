@@ -28,7 +28,7 @@ class TerrainConfig:
         metadata={"ge": 0.01, "le": 0.2, "help": "spacing of predicted poses ahead"},
     )
     behind_step_m: float = field(
-        default=0.1,
+        default=0.2,
         metadata={"ge": 0.01, "le": 0.3, "help": "spacing of predicted poses behind (reverse)"},
     )
     track_step_m: float = field(
@@ -41,7 +41,12 @@ class TerrainConfig:
         },
     )
     max_ahead_m: float = field(
-        default=3.0, metadata={"gt": 0, "le": 10, "help": "longest corridor evaluated ahead"}
+        default=1.35,
+        metadata={
+            "gt": 0,
+            "le": 10,
+            "help": "longest corridor evaluated ahead (the window must hold it and the tracks)",
+        },
     )
     max_behind_m: float = field(
         default=1.0, metadata={"ge": 0, "le": 5, "help": "longest corridor evaluated behind"}

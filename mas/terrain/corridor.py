@@ -22,6 +22,8 @@ from mas.terrain.resting import RestingSolver
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
+_FILLED_SHARE = 0.1
+
 
 def arc_poses(
     x0: float, y0: float, yaw0: float, curvature_per_m: float, h_m: FloatArray
@@ -45,7 +47,7 @@ class CorridorPoses:
     yaw_rad: FloatArray
     roll_rad: FloatArray  # NaN where unknown
     pitch_rad: FloatArray
-    filled: BoolArray  # an assumed (FILLED) cell lies under a track
+    filled: BoolArray  # over a tenth of the cells under the tracks are assumed (FILLED)
 
     @property
     def known(self) -> BoolArray:
@@ -55,46 +57,32 @@ class CorridorPoses:
 class PoseEvaluator:
     """Resting poses on the grid for one vehicle geometry (pose axis last throughout).
 
-    The solver uses ``n`` samples per track at ``track_step_m``; each is the highest of the
-    grid cells read at ``pool`` finer steps around it (spacing below a cell), so narrow rocks
-    are never stepped over and the profile errs high, the safe side.
+    The solver uses ``n`` samples per track at ``track_step_m``; each is the highest sensed
+    grid cell among reads at finer steps (below a cell) within half a step around it, so narrow
+    rocks are never stepped over and the profile errs high, the safe side. A window with no
+    sensed cell at all is unknown; an isolated hole in an otherwise sensed window is not (the
+    map is written point by point, and a diagonal strip can miss a cell corner).
     """
 
     def __init__(
         self, track_length_m: float, track_step_m: float, half_width_m: float, cell_m: float
     ) -> None:
         n = max(2, int(np.ceil(track_length_m / track_step_m)) + 1)
-        self.solver = RestingSolver(np.linspace(-track_length_m / 2, track_length_m / 2, n))
+        centres = np.linspace(-track_length_m / 2, track_length_m / 2, n)
+        self.solver = RestingSolver(centres)
         spacing = track_length_m / (n - 1)
         k = max(1, int(np.ceil(spacing / (0.9 * cell_m))))
-        self._k = k
-        nf = k * (n - 1) + 1
-        fine = np.linspace(-track_length_m / 2, track_length_m / 2, nf)
-        # both tracks' body offsets (along, across): rows [0, nf) left (+Y_b), then right;
-        # as matrices that turn (cos yaw, sin yaw) rows into world x and y offsets
-        along = np.concatenate((fine, fine))
-        across = np.concatenate((np.full(nf, half_width_m), np.full(nf, -half_width_m)))
-        self._to_x = np.stack((along, -across), axis=1)  # x = along cos - across sin
-        self._to_y = np.stack((across, along), axis=1)  # y = along sin + across cos
+        # each window: k + 1 reads from -half to +half a step, clipped to the track
+        offs = np.linspace(-spacing / 2, spacing / 2, k + 1)
+        along = np.clip(centres[:, None] + offs[None, :], -track_length_m / 2, track_length_m / 2)
+        self._w = k + 1
         self._n = n
-        self._nf = nf
+        a = np.concatenate((along.ravel(), along.ravel()))
+        c = np.concatenate((np.full(along.size, half_width_m), np.full(along.size, -half_width_m)))
+        # rows: left track (+Y_b) windows, then right; these turn (cos yaw, sin yaw) into x, y
+        self._to_x = np.stack((a, -c), axis=1)  # x = along cos - across sin
+        self._to_y = np.stack((c, a), axis=1)  # y = along sin + across cos
         self.half_width_m = half_width_m
-
-    def heights(self, z_fine: FloatArray) -> FloatArray:
-        """(2, n, P) solver heights from (2 nf, P) fine samples: each solver sample is the max
-        over the fine samples within half a step of it (NaN propagates)."""
-        k, n = self._k, self._n
-        f = z_fine.reshape(2, self._nf, -1)
-        if k == 1:
-            return f
-        h = k // 2
-        pad = np.full((2, h, f.shape[2]), -np.inf)
-        fp = np.concatenate((pad, f, pad), axis=1)
-        span = k * (n - 1) + 1
-        m = fp[:, 0:span:k].copy()
-        for o in range(1, 2 * h + 1):
-            np.maximum(m, fp[:, o : o + span : k], out=m)
-        return m
 
     def evaluate(
         self,
@@ -106,13 +94,17 @@ class PoseEvaluator:
         h_m: FloatArray,
     ) -> CorridorPoses:
         cs = np.stack((np.cos(yaw_rad), np.sin(yaw_rad)))  # (2, P)
-        px = self._to_x @ cs  # (2 nf, P)
+        px = self._to_x @ cs
         px += x_m
         py = self._to_y @ cs
         py += y_m
-        z, src = grid.sample(px, py)
-        roll, pitch, _ = self.solver.solve(self.heights(z), self.half_width_m)
-        filled = (src == FILLED).any(axis=0)
+        z, src = grid.at(grid.index(px, py))
+        # (2 tracks, n, window, P) -> highest sensed read per window (NaN only if none)
+        heights = np.fmax.reduce(z.reshape(2, self._n, self._w, -1), axis=2)
+        roll, pitch, _ = self.solver.solve(heights, self.half_width_m)
+        # FILLED when assumed cells carry a real share of the pose (a few isolated filled
+        # holes in sensed ground do not)
+        filled = np.count_nonzero(src == FILLED, axis=0) > _FILLED_SHARE * src.shape[0]
         return CorridorPoses(h_m, x_m, y_m, yaw_rad, roll, pitch, filled)
 
 

@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 from mas.inclinometer.compensation import AttitudeCompensator
 from mas.terrain.config import TerrainConfig
 from mas.terrain.corridor import CorridorPoses, PoseEvaluator, arc_poses, path_distances
-from mas.terrain.grid import HeightGrid
+from mas.terrain.grid import BRIDGED, MEASURED, HeightGrid, IntArray
 from mas.terrain.health import SensorHealth
 from mas.terrain.selection import select_samples
 from vehicle.params import VehicleParams
@@ -33,6 +33,11 @@ from vehicle.prediction import SampleFlag, TerrainPrediction, TerrainSample, Ter
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
+_NO_POINTS = np.empty((0, 3))
+
+_CONTACT_BAND_M = 0.01  # cells this close to the highest above the body plane are in contact
+_ANCHOR_MIN_CELLS = 10  # fewer sensed cells under the tracks: keep dead reckoning
+_ANCHOR_MAX_JUMP_M = 0.10  # a larger correction is not the map: keep dead reckoning
 
 
 @dataclass(frozen=True)
@@ -58,6 +63,7 @@ class FullStats:
     no_line: int = 0  # cycles without one
     bad_input: int = 0  # non-finite odometry, bad shapes, time going backwards, bad CG height
     recentres: int = 0
+    anchored: int = 0  # cycles whose height came from the map
     bridged_points: int = 0
     last_status: str = field(default="UNKNOWN")
 
@@ -92,6 +98,12 @@ class FullTerrainModel:
             )
         )  # (2, F): body (x, y) of the cells under both tracks
         self._t_cache: dict[int, FloatArray] = {}
+        check_fits(vehicle, c)
+        reach = self.grid.reach_m
+        self._r2 = reach * reach  # line points beyond the window are not kept
+        # joined columns: about 0.7 cell apart for a 1.2 m wide line of this many points
+        self._stride = 1
+        self._prev_valid: BoolArray = np.zeros(0, bool)
         self._h_ahead = np.arange(1, int(c.max_ahead_m / c.path_step_m + 1e-9) + 1) * c.path_step_m
         n_back = int(c.max_behind_m / c.behind_step_m + 1e-9)
         self._h_behind = -np.arange(1, n_back + 1) * c.behind_step_m
@@ -249,6 +261,27 @@ class FullTerrainModel:
             self.yaw_rad = math.remainder(self.yaw_rad + dyaw, math.tau)
         self._last_v, self._last_w = v, w
 
+    def _anchor_height(self, r_wb: FloatArray, idx: IntArray) -> None:
+        """Set the vehicle's height from the sensed cells ``idx`` under its tracks.
+
+        Dead reckoning (dz = -ds sin(pitch)) misses the rise and fall of the centre while the
+        body pivots about a track end (onto a ramp, over a crest), and every line written
+        meanwhile would carry that error as a false step. With the attitude known, the body
+        rests on the cells whose height above its plane is greatest; the mean of those within
+        ``_CONTACT_BAND_M`` of the greatest is the height (a mean, not the max, so sensor noise
+        does not ratchet the map upward line after line).
+        """
+        src = self.grid.source.reshape(-1)[idx]
+        sensed = (src == MEASURED) | (src == BRIDGED)
+        if int(np.count_nonzero(sensed)) < _ANCHOR_MIN_CELLS:
+            return
+        resid = self.grid.heights.reshape(-1)[idx[sensed]] - r_wb[2, :2] @ self._foot_b[:, sensed]
+        top = float(resid.max())
+        z_grid = float(resid[resid >= top - _CONTACT_BAND_M].mean())
+        if abs(z_grid - self.z_m) < _ANCHOR_MAX_JUMP_M:
+            self.stats.anchored += 1
+            self.z_m = z_grid
+
     def _usable_line(self, points_b: FloatArray) -> tuple[FloatArray, BoolArray] | None:
         """The points and their valid rows, or None when there are too few."""
         pts = np.asarray(points_b, dtype=np.float64)
@@ -256,7 +289,8 @@ class FullTerrainModel:
             if pts.size:
                 self.stats.bad_input += 1
             return None
-        valid = np.isfinite(pts[:, 0] + pts[:, 1] + pts[:, 2])
+        # finite and within the grid's reach in one test (NaN and inf compare False)
+        valid = pts[:, 0] * pts[:, 0] + pts[:, 1] * pts[:, 1] + pts[:, 2] * pts[:, 2] < self._r2
         if int(np.count_nonzero(valid)) < self.cfg.min_line_points:
             return None
         return pts, valid
@@ -265,85 +299,77 @@ class FullTerrainModel:
         self, now: float, line: tuple[FloatArray, BoolArray] | None, r_wb: FloatArray
     ) -> None:
         """This cycle's grid writes: the footprint (FILLED), then the bridged strip, then the
-        measured points, all indexed in one pass."""
-        xy0 = np.array([[self.x_m], [self.y_m]])
-        foot_xy = r_wb[:2, :2] @ self._foot_b + xy0
-        foot_z = r_wb[2, :2] @ self._foot_b + self.z_m
+        measured points. The footprint's cells first set the vehicle's height."""
+        grid = self.grid
+        foot_xy = r_wb[:2, :2] @ self._foot_b
+        foot_idx = grid.index(foot_xy[0] + self.x_m, foot_xy[1] + self.y_m)
+        self._anchor_height(r_wb, foot_idx)
+        grid.write_filled(foot_idx, r_wb[2, :2] @ self._foot_b + self.z_m)
         if line is None:
-            self.grid.write_filled(self.grid.flat_index(foot_xy[0], foot_xy[1]), foot_z)
-            self.grid.clear_border()
             return
         line_b, valid = line
-        world = line_b @ r_wb.T + np.array([self.x_m, self.y_m, self.z_m])
+        world = line_b @ r_wb.T
+        world += np.array([self.x_m, self.y_m, self.z_m])
         meas = world[valid]
-        bridged = self._bridges(world, valid, meas)
-        nf, nb = foot_z.size, bridged.shape[0]
-        idx = self.grid.flat_index(
-            np.concatenate((foot_xy[0], bridged[:, 0], meas[:, 0])),
-            np.concatenate((foot_xy[1], bridged[:, 1], meas[:, 1])),
-        )
-        self.grid.write_filled(idx[:nf], foot_z)
+        bridged = self._bridges(world, valid)
+        nb = bridged.shape[0]
         if nb:
-            self.grid.write_bridged(idx[nf : nf + nb], bridged[:, 2])
-        self.grid.write_measured(idx[nf + nb :], meas[:, 2])
-        self.grid.clear_border()
+            idx = grid.index(
+                np.concatenate((bridged[:, 0], meas[:, 0])),
+                np.concatenate((bridged[:, 1], meas[:, 1])),
+            )
+            grid.write_bridged(idx[:nb], bridged[:, 2])
+            grid.write_measured(idx[nb:], meas[:, 2])
+        else:
+            grid.write_measured(grid.index(meas[:, 0], meas[:, 1]), meas[:, 2])
         self._prev_line = world
+        self._prev_valid = valid
         self._last_line_t = now
         self.stats.lines += 1
         xb = line_b[valid, 0]
+        yb = line_b[valid, 1]
+        span = float(yb.max() - yb.min())
+        self._stride = max(1, int(0.7 * self.cfg.cell_m * (xb.size - 1) / max(span, 1e-6)))
         self._line_near_m = float(xb.min())
         # how far ahead the corridor is sensed: the line between (and just outside) the tracks;
         # its ends can reach metres away on a side slope, which says nothing about the path
-        central = xb[np.abs(line_b[valid, 1]) <= self._hw + 0.1]
-        far = float(central.max()) if central.size else float(np.median(xb))
+        central = xb[np.abs(yb) <= self._hw + 0.1]
+        far = float(central.max()) if central.size else float(xb.max())
         self._line_far_h = far * math.cos((self._att or (0.0, 0.0))[1])
 
-    def _bridges(self, world: FloatArray, valid: BoolArray, meas: FloatArray) -> FloatArray:
-        """(M, 3) points on the segments that are safe to interpolate: the same camera column
-        in consecutive lines (the strip the line swept), and neighbouring points of a line more
-        than a cell apart. Longer or steeper segments are occlusions or jumps: left unknown."""
+    def _bridges(self, world: FloatArray, valid: BoolArray) -> FloatArray:
+        """(M, 3) points every cell along the strip the line swept since the last cycle: the
+        same camera column in consecutive lines, joined where the segment is shorter than
+        ``bridge_max_m`` and flatter than ``bridge_max_dz_m``. Longer or steeper segments are
+        occlusions or jumps and stay unknown. Columns closer than ~0.7 cell sweep the same
+        cells, so only every ``stride``-th column is joined."""
         c = self.cfg
-        parts = []
         prev = self._prev_line
-        if prev is not None and prev.shape == world.shape:
-            both = valid & np.isfinite(prev[:, 0])
-            a, b = prev[both], world[both]
-            if a.shape[0] > 2:
-                # columns closer than half a cell sweep the same cells: thin them out
-                span = math.hypot(*(b[-1, :2] - b[0, :2]).tolist())
-                stride = max(1, int(0.5 * c.cell_m * (a.shape[0] - 1) / max(span, 1e-9)))
-                a, b = a[::stride], b[::stride]
-            parts.append(self._segments(a, b - a))
-        if meas.shape[0] > 1:
-            d = meas[1:] - meas[:-1]
-            gap = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] > c.cell_m * c.cell_m
-            if gap.any():
-                parts.append(self._segments(meas[:-1][gap], d[gap]))
-        parts = [q for q in parts if q.shape[0]]
-        if not parts:
-            return np.empty((0, 3))
-        out = parts[0] if len(parts) == 1 else np.concatenate(parts)
-        self.stats.bridged_points += out.shape[0]
-        return out
-
-    def _segments(self, a: FloatArray, d: FloatArray) -> FloatArray:
-        """Interior points every cell along segments a -> a + d that pass the bridging test."""
-        c = self.cfg
-        length = np.hypot(d[:, 0], d[:, 1])
+        if prev is None or prev.shape != world.shape:
+            return _NO_POINTS
+        cols = np.flatnonzero(valid & self._prev_valid)[:: self._stride]
+        if cols.size == 0:
+            return _NO_POINTS
+        a = prev[cols]
+        d = world[cols]
+        d -= a
+        l2 = d[:, 0] * d[:, 0]
+        l2 += d[:, 1] * d[:, 1]
         ok = (
-            (length > c.cell_m)
-            & (length <= c.bridge_max_m)
+            (l2 > c.cell_m * c.cell_m)
+            & (l2 <= c.bridge_max_m**2)
             & (np.abs(d[:, 2]) <= c.bridge_max_dz_m)
         )
         if not ok.any():
-            return np.empty((0, 3))
+            return _NO_POINTS
         a, d = a[ok], d[ok]
-        k = math.ceil(float(length[ok].max()) / c.cell_m)
+        k = math.ceil(math.sqrt(float(l2[ok].max())) / c.cell_m)
         t = self._t_cache.get(k)
         if t is None:
             t = self._t_cache.setdefault(k, np.linspace(0.0, 1.0, k + 1)[1:-1, None])
         pts = a[:, None, :] + t * d[:, None, :]
         out: FloatArray = pts.reshape(-1, 3)
+        self.stats.bridged_points += out.shape[0]
         return out
 
     def _fill(self, r_wb: FloatArray, xb: FloatArray, yb: FloatArray) -> None:
@@ -351,8 +377,7 @@ class FullTerrainModel:
         x = self.x_m + r_wb[0, 0] * xb + r_wb[0, 1] * yb
         y = self.y_m + r_wb[1, 0] * xb + r_wb[1, 1] * yb
         z = self.z_m + r_wb[2, 0] * xb + r_wb[2, 1] * yb
-        self.grid.write_filled(self.grid.flat_index(x, y), z)
-        self.grid.clear_border()
+        self.grid.write_filled(self.grid.index(x, y), z)
 
     def _should_fill_blind_zone(self, v: float) -> bool:
         mode = self.cfg.blind_zone_fill
@@ -433,6 +458,19 @@ class FullTerrainModel:
         if ahead_m <= 0:
             return TerrainStatus.UNKNOWN
         return TerrainStatus.OK
+
+
+def check_fits(vehicle: VehicleParams, cfg: TerrainConfig) -> None:
+    """The corridor must lie inside the grid window: ValueError("terrain.key: problem; fix")."""
+    reach = HeightGrid(cfg.cell_m, cfg.window_m).reach_m
+    need = max(cfg.max_ahead_m, cfg.max_behind_m) + vehicle.track_length_m / 2
+    need += vehicle.track_width_m / 2
+    if need > reach:
+        raise ValueError(
+            f"terrain.max_ahead_m: the corridor reaches {need:.2f} m from the vehicle but a "
+            f"{cfg.window_m} m window holds {reach:.2f} m; enlarge terrain.window_m or shorten "
+            "terrain.max_ahead_m / max_behind_m"
+        )
 
 
 def _rotation(roll: float, pitch: float, yaw: float) -> FloatArray:

@@ -73,6 +73,24 @@ class HeightGrid:
         self.i0, self.j0 = ni0, nj0
         return True
 
+    @property
+    def reach_m(self) -> float:
+        """Every point within this horizontal distance of the vehicle is inside the window
+        (the window recentres before the vehicle drifts farther than a tenth of it)."""
+        return self.n // 2 * self.cell_m - self._recentre_m - self.cell_m
+
+    def index(self, x_m: FloatArray, y_m: FloatArray) -> IntArray:
+        """Flat index of the cell under each (x, y), which must lie within ``reach_m`` of the
+        vehicle (the caller guarantees it; this is the per-cycle fast path)."""
+        ix = x_m * self._inv
+        ix += 1.5 - self.i0  # the border column plus rounding to the nearest centre
+        iy = y_m * self._inv
+        iy += 1.5 - self.j0
+        out: IntArray = iy.astype(np.intp)
+        out *= self._w
+        out += ix.astype(np.intp)
+        return out
+
     def flat_index(self, x_m: FloatArray, y_m: FloatArray) -> IntArray:
         """Flat array index of the cell under each finite (x, y); the border when outside."""
         last = float(self.n + 1)
@@ -83,9 +101,9 @@ class HeightGrid:
         fy = y_m * self._inv
         fy += 1.5 - self.j0
         np.minimum(np.maximum(fy, 0.0, out=fy), last, out=fy)
-        fy *= self._w
-        fy += fx.astype(np.intp)  # exact: small integers in float64
         out: IntArray = fy.astype(np.intp)
+        out *= self._w
+        out += fx.astype(np.intp)
         return out
 
     # --- reading ---
@@ -95,7 +113,11 @@ class HeightGrid:
         idx = self.flat_index(x_m, y_m)
         return self._flat_h[idx], self._flat_s[idx]
 
-    # --- writing (points must be finite; call clear_border() after a cycle's writes) ---
+    def at(self, idx: IntArray) -> tuple[FloatArray, NDArray[np.uint8]]:
+        """Height and source of cells by flat index."""
+        return self._flat_h[idx], self._flat_s[idx]
+
+    # --- writing, by flat index inside the window ---
 
     def write_measured(self, idx: IntArray, z_m: FloatArray) -> None:
         """Laser points: the highest point of this call wins its cell, replacing older content."""
@@ -120,14 +142,6 @@ class HeightGrid:
         free = self._flat_s[idx] == UNKNOWN
         self._flat_h[idx[free]] = z_m[free]
         self._flat_s[idx[free]] = FILLED
-
-    def clear_border(self) -> None:
-        """Writes that fell outside the window landed on the border: forget them."""
-        for a, v in ((self.heights, np.nan), (self.source, UNKNOWN)):
-            a[0, :] = v
-            a[-1, :] = v
-            a[:, 0] = v
-            a[:, -1] = v
 
     def known_fraction(self) -> float:
         inner = self.source[1:-1, 1:-1]

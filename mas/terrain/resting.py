@@ -6,10 +6,12 @@ F(a) = max_{i,j} (hL_i + hR_j - a (x_i + x_j)); on evenly spaced, centred sample
 2N-1 values u_m, so F(a) = max_m (H_m - a u_m) with H_m = max_{i+j=m} (hL_i + hR_j) (a max-plus
 convolution). Lines with u_m < 0 rise with a, those with u_m > 0 fall, u_c = 0 is flat; the
 minimum is the highest crossing of a rising and a falling line, or H_c where that is higher.
-In that last case the vehicle balances (two contacts symmetric about its centre) and every slope
-of an interval rests equally low; the bisection then returns an end chosen by rounding, this
-solver the middle of the interval. tests/terrain check both against each other: the same
-height always, the same attitude wherever the rest is unique.
+In that last case the vehicle balances on two contacts symmetric about its centre (typically
+the front of one track and the rear of the other, on twisted ground) and every slope of an
+interval rests equally low. The bisection then ends at the upper end of that interval whenever
+the contacts are the track ends (x_0 + x_{N-1} is exactly 0), and so does this solver; for
+symmetric interior contacts rounding decides the bisection's end. tests/terrain check that the
+two always find the same height and an optimal attitude, the same one wherever it is unique.
 
 Unknown (NaN) heights propagate: any NaN under a track gives a NaN pose.
 """
@@ -50,7 +52,8 @@ class RestingSolver:
         # crossing value of rising line m and falling line k: w_rise H_m + w_fall H_k
         self._w_rise = (fall[None, :] / den)[:, :, None]
         self._w_fall = (rise[:, None] / den)[:, :, None]
-        self._inv_den = (1.0 / den).ravel()
+        self._inv_den3 = (1.0 / den)[:, :, None]
+        self._buf: dict[int, tuple[FloatArray, NDArray[np.intp]]] = {}
         self._inv_rise = (1.0 / rise)[:, None]
         self._inv_fall = (1.0 / fall)[:, None]
         # H_m = max_i (hL_i + hR_{m-i}): row i of the gather reads hR at m - i, padded
@@ -63,32 +66,40 @@ class RestingSolver:
         """(roll, pitch, z) for heights ``z_m`` of shape (2, N, P): [0] left, [1] right track."""
         c = self._c
         p = z_m.shape[2]
-        pad = np.full((c, p), -np.inf)
-        terms = np.concatenate((pad, z_m[1], pad))[self._gather]  # (N, 2N-1, P)
+        buf = self._buffers(p)
+        zr_pad = buf[0]
+        zr_pad[c : c + self.n] = z_m[1]
+        terms = zr_pad[self._gather]  # (N, 2N-1, P): hR_{m-i}, -inf outside the track
         terms += z_m[0][:, None, :]
         h = terms.max(axis=0)  # (2N-1, P)
-        hr = h[:c]  # rising lines
-        hf = h[c + 1 :]  # falling lines
+        hr = h[:c, None, :]  # rising lines
+        hf = h[None, c + 1 :, :]  # falling lines
         hc = h[c]
-        cross = hr[:, None, :] * self._w_rise
-        cross += hf[None, :, :] * self._w_fall
+        cross = hr * self._w_rise
+        cross += hf * self._w_fall
         cross = cross.reshape(c * c, p)
         best = cross.argmax(axis=0)
-        cols = np.arange(p)
-        bm, bk = np.divmod(best, c)
-        a = (hf[bk, cols] - hr[bm, cols]) * self._inv_den[best]
-        crest = cross[best, cols] < hc
+        slopes = hf - hr
+        slopes *= self._inv_den3
+        a = slopes.reshape(c * c, p)[best, buf[1]]
+        crest = cross[best, buf[1]] < hc
         if crest.any():
-            # balanced on a crest: the middle of the interval where both families stay <= H_c
-            a_hi = ((hc - hr) * self._inv_rise).min(axis=0)
-            a_lo = ((hf - hc) * self._inv_fall).max(axis=0)
-            a = np.where(crest, 0.5 * (a_lo + a_hi), a)
+            # balanced: the upper end of the interval where the rising lines stay <= H_c
+            a = np.where(crest, ((hc - h[:c]) * self._inv_rise).min(axis=0), a)
         np.minimum(np.maximum(a, -_MAX_SLOPE, out=a), _MAX_SLOPE, out=a)
         cont = (z_m - a * self._xcol).max(axis=1)  # (2, P): contact height under each track
         b = (cont[0] - cont[1]) * (0.5 / half_width_m)
         pitch = -np.arctan(a)
         roll = np.arctan2(b, np.sqrt(1.0 + a * a))
         return roll, pitch, 0.5 * (cont[0] + cont[1])
+
+    def _buffers(self, p: int) -> tuple[FloatArray, NDArray[np.intp]]:
+        """Per pose count: the padded right-track buffer and the column index."""
+        got = self._buf.get(p)
+        if got is None:
+            pad = np.full((3 * self.n - 2, p), -np.inf)
+            got = self._buf.setdefault(p, (pad, np.arange(p)))
+        return got
 
     def resting_pose(
         self, z_left_m: FloatArray, z_right_m: FloatArray, half_width_m: float

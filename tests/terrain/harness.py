@@ -83,7 +83,7 @@ def make_terrain(kind: str) -> Heightmap:
         z = _box(gx, gy, (2.6, -HALF_W), (0.20, 0.16), 0.08)
     elif kind == "bumps":  # rolling bumps and a side slope, for turning runs
         r = np.hypot(gx, gy)
-        blend = np.clip((r - 0.9) / 0.4, 0.0, 1.0)
+        blend = np.clip((r - 1.4) / 0.4, 0.0, 1.0)  # flat beyond the first line (assumption 2)
         z = blend * (
             0.06 * np.sin(2 * np.pi * gx / 1.6) * np.sin(2 * np.pi * gy / 1.3)
             + 0.10 * np.sin(2 * np.pi * (gx + gy) / 3.0)
