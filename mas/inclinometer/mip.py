@@ -18,6 +18,7 @@ from mas.inclinometer.attitude import DeviceAttitude, ParserStats
 
 SYNC = b"\x75\x65"
 DESC_BASE = 0x01
+CMD_IDLE = 0x02  # base command: stop streaming (set to idle)
 CMD_RESUME = 0x06  # base command: leave idle and resume the configured data streams
 DESC_FILTER = 0x82
 FIELD_EULER = 0x05
@@ -54,6 +55,7 @@ def encode_euler(
 
 
 RESUME = encode_packet(DESC_BASE, [(CMD_RESUME, b"")])
+IDLE = encode_packet(DESC_BASE, [(CMD_IDLE, b"")])
 
 
 def encode_ack(command: int, error: int = 0) -> bytes:

@@ -11,10 +11,41 @@ from dataclasses import dataclass
 import numpy as np
 
 from mas.terrain import FullTerrainModel, PaperTerrainModel, TerrainConfig
+from sim.heightmap import Heightmap
 from tests.terrain import harness as H
 from vehicle.prediction import SampleFlag, TerrainPrediction
 
 FloatArray = H.FloatArray
+
+# name: (terrain, v m/s, omega deg/s, seconds); shared with test_full so ray casts are cached
+RUNS: dict[str, tuple[str, float, float, float]] = {
+    "straight_ramp": ("ramp", 0.5, 0.0, 8.0),
+    "straight_side_slope": ("side_slope", 0.5, 0.0, 6.0),
+    "straight_step": ("step", 0.4, 0.0, 7.0),
+    "straight_rock_left": ("rock_left", 0.4, 0.0, 6.0),
+    "turning_bumps": ("bumps", 0.5, 10.0, 8.0),
+    "turning_side_slope": ("side_slope", 0.5, 10.0, 8.0),
+}
+
+
+def frames_of(name: str) -> tuple[H.Frame, ...]:
+    kind, v, w, seconds = RUNS[name]
+    return H.drive(kind, v, w, seconds)
+
+
+def figures() -> dict[str, dict[str, object]]:
+    """Every run's errors in degrees: D_tr for both modes, and full's whole corridor."""
+    out: dict[str, dict[str, object]] = {}
+    for name, (kind, *_rest) in RUNS.items():
+        frames = frames_of(name)
+        row: dict[str, object] = {}
+        for mode in ("paper", "full"):
+            e = errors_at_dtr(mode, kind, frames)
+            row[mode] = {"predictions": e.predictions, "cycles": e.cycles, **e.stats()}
+        c = errors_corridor(kind, frames)
+        row["full_corridor"] = {"poses": c.predictions, **c.stats()}
+        out[name] = row
+    return out
 
 
 @dataclass(frozen=True)
@@ -98,7 +129,7 @@ def errors_corridor(kind: str, frames: tuple[H.Frame, ...], behind: bool = False
 
 
 def _compare(
-    hm: H.Heightmap,
+    hm: Heightmap,
     frames: tuple[H.Frame, ...],
     s_pred: list[float],
     roll_pred: list[float],
