@@ -6,6 +6,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from common.config import load_config
+from mas.inclinometer.config import InclinometerConfig
+from mas.terrain.config import TerrainConfig
+from mas.terrain.full import check_fits
 from vehicle import VehicleParams
 
 
@@ -23,6 +26,11 @@ class MasLinkConfig:
 class MasConfig:
     vehicle: VehicleParams = field(default_factory=VehicleParams)
     link: MasLinkConfig = field(default_factory=MasLinkConfig)
+    inclinometer: InclinometerConfig = field(default_factory=InclinometerConfig)
+    terrain: TerrainConfig = field(default_factory=TerrainConfig)
+
+    def __post_init__(self) -> None:
+        check_fits(self.vehicle, self.terrain)  # the corridor must fit the terrain window
 
 
 def load_mas_config(path: str | Path | None) -> MasConfig:

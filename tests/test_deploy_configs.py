@@ -10,5 +10,8 @@ DEPLOY = Path(__file__).resolve().parent.parent / "deploy"
 
 def test_examples_load():
     """deploy/*.example.toml validate against the daemons' schemas."""
-    assert load_mas_config(DEPLOY / "mas.example.toml").vehicle.cg_height_m == 0.70
+    mas = load_mas_config(DEPLOY / "mas.example.toml")
+    assert mas.vehicle.cg_height_m == 0.70
+    assert mas.inclinometer == type(mas.inclinometer)()  # the example spells out the defaults
+    assert mas.terrain == type(mas.terrain)()
     assert load_rcs_config(DEPLOY / "rcs.example.toml").link.peer.endswith(":47800")

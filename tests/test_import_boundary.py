@@ -14,6 +14,18 @@ CORE_MODULES = [
     "sim.heightmap",
     "sim.laser_raycast",
     "rcs.input.script",
+    "mas.inclinometer",
+    "mas.inclinometer.gx1",
+    "mas.inclinometer.mip",
+    "mas.inclinometer.mount",
+    "mas.inclinometer.compensation",
+    "mas.inclinometer.config",
+    "mas.terrain",
+    "mas.terrain.full",
+    "mas.terrain.paper",
+    "mas.terrain.selection",
+    "mas.terrain.resting",
+    "mas.terrain.grid",
 ]
 FORBIDDEN = ["asyncio", "socket", "serial", "cv2", "evdev", "selectors"]
 

@@ -99,12 +99,18 @@ class PoseEvaluator:
         py = self._to_y @ cs
         py += y_m
         z, src = grid.at(grid.index(px, py))
-        # (2 tracks, n, window, P) -> highest sensed read per window (NaN only if none)
-        heights = np.fmax.reduce(z.reshape(2, self._n, self._w, -1), axis=2)
+        assumed = src == FILLED
+        shape = (2, self._n, self._w, -1)
+        # (2 tracks, n, window, P) -> highest read per window (NaN only if none). Sensed cells
+        # first: an assumed cell counts only where its window has nothing sensed, so the
+        # plane filled into a hole (often a shadow behind a crest, lower than the plane) never
+        # props up a later pose.
+        sensed = np.fmax.reduce(np.where(assumed, np.nan, z).reshape(shape), axis=2)
+        heights = np.where(np.isnan(sensed), np.fmax.reduce(z.reshape(shape), axis=2), sensed)
         roll, pitch, _ = self.solver.solve(heights, self.half_width_m)
         # FILLED when assumed cells carry a real share of the pose (a few isolated filled
         # holes in sensed ground do not)
-        filled = np.count_nonzero(src == FILLED, axis=0) > _FILLED_SHARE * src.shape[0]
+        filled = np.count_nonzero(assumed, axis=0) > _FILLED_SHARE * src.shape[0]
         return CorridorPoses(h_m, x_m, y_m, yaw_rad, roll, pitch, filled)
 
 

@@ -124,6 +124,7 @@ class FullTerrainModel:
         self._line_near_m = math.inf  # body x of the current line's nearest point
         self._line_far_h = 0.0  # horizontal reach of the sensed terrain ahead
         self._startup_filled = False
+        self._standing = True
         self.profile: CorridorProfile | None = None
         self.stats = FullStats()
 
@@ -174,6 +175,7 @@ class FullTerrainModel:
             self.stats.recentres += 1
         r_wb = _rotation(att[0], att[1], self.yaw_rad) if att is not None else None
 
+        self._standing = abs(v_mps) < self.cfg.standing_speed_mps
         line = self._usable_line(points_b) if camera == SensorHealth.OK else None
         if r_wb is not None:
             if line is not None and self._should_fill_blind_zone(v_mps):
@@ -304,7 +306,10 @@ class FullTerrainModel:
         foot_xy = r_wb[:2, :2] @ self._foot_b
         foot_idx = grid.index(foot_xy[0] + self.x_m, foot_xy[1] + self.y_m)
         self._anchor_height(r_wb, foot_idx)
-        grid.write_filled(foot_idx, r_wb[2, :2] @ self._foot_b + self.z_m)
+        if self._standing:
+            # it rests there, so never-sensed cells under the tracks (after turning in place)
+            # take its plane; while driving they are holes it passes over, left alone
+            grid.write_filled(foot_idx, r_wb[2, :2] @ self._foot_b + self.z_m)
         if line is None:
             return
         line_b, valid = line

@@ -23,8 +23,9 @@ RUNS: dict[str, tuple[str, float, float, float]] = {
     "straight_side_slope": ("side_slope", 0.5, 0.0, 6.0),
     "straight_step": ("step", 0.4, 0.0, 7.0),
     "straight_rock_left": ("rock_left", 0.4, 0.0, 6.0),
-    "turning_bumps": ("bumps", 0.5, 10.0, 8.0),
-    "turning_side_slope": ("side_slope", 0.5, 10.0, 8.0),
+    "turning_bumps": ("bumps", 0.5, 5.0, 8.0),
+    "turning_side_slope": ("side_slope", 0.5, 5.0, 8.0),
+    "tight_turn_side_slope": ("side_slope", 0.5, 10.0, 8.0),  # leaves the sensed strip
 }
 
 

@@ -6,7 +6,7 @@ import pytest
 from tests.terrain.accuracy import RUNS, errors_at_dtr, errors_corridor, frames_of
 
 STRAIGHT = [n for n in RUNS if n.startswith("straight")]
-TURNING = [n for n in RUNS if n.startswith("turning")]
+TURNING = [n for n in RUNS if n.startswith("turning")]  # gentle: inside the camera view
 
 
 @pytest.mark.parametrize("name", STRAIGHT)
@@ -54,3 +54,18 @@ def test_turning_paper_is_wrong_full_is_right_or_unknown(name):
     assert fs["roll"]["median"] < 2.0 and fs["pitch"]["median"] < 1.0
     assert fs["roll"]["median"] < ps["roll"]["median"] or ps["roll"]["median"] == 0
     assert fs["pitch"]["p95"] < ps["pitch"]["p95"]
+
+
+def test_tight_turn_is_unknown_rather_than_wrong():
+    """At 10 deg/s the inner track's path leaves the camera's view (about +-0.42 m at the
+    line): full reports that terrain as unknown (fewer predictions at D_tr than paper makes)
+    instead of predicting it, and the predictions it does make stay accurate."""
+    name = "tight_turn_side_slope"
+    kind = RUNS[name][0]
+    frames = frames_of(name)
+    paper = errors_at_dtr("paper", kind, frames)
+    full = errors_at_dtr("full", kind, frames)
+    assert full.predictions < paper.predictions / 2
+    assert paper.stats()["roll"]["p95"] > 5.0
+    corridor = errors_corridor(kind, frames).stats()
+    assert corridor["roll"]["median"] < 1.0 and corridor["pitch"]["median"] < 1.0
