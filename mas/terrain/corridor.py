@@ -105,13 +105,19 @@ class PoseEvaluator:
         # first: an assumed cell counts only where its window has nothing sensed, so the
         # plane filled into a hole (often a shadow behind a crest, lower than the plane) never
         # props up a later pose.
-        sensed = np.fmax.reduce(np.where(assumed, np.nan, z).reshape(shape), axis=2)
-        heights = np.where(np.isnan(sensed), np.fmax.reduce(z.reshape(shape), axis=2), sensed)
+        sensed = _window_max(np.where(assumed, np.nan, z), shape)
+        heights = np.where(np.isnan(sensed), _window_max(z, shape), sensed)
         roll, pitch, _ = self.solver.solve(heights, self.half_width_m)
         # FILLED when assumed cells carry a real share of the pose (a few isolated filled
         # holes in sensed ground do not)
         filled = np.count_nonzero(assumed, axis=0) > _FILLED_SHARE * src.shape[0]
         return CorridorPoses(h_m, x_m, y_m, yaw_rad, roll, pitch, filled)
+
+
+def _window_max(z: FloatArray, shape: tuple[int, ...]) -> FloatArray:
+    """Highest non-NaN value per window (NaN where a window has none)."""
+    out: FloatArray = np.fmax.reduce(z.reshape(shape), axis=2)
+    return out
 
 
 def path_distances(
