@@ -77,9 +77,13 @@ class PoseEvaluator:
         along = np.clip(centres[:, None] + offs[None, :], -track_length_m / 2, track_length_m / 2)
         self._w = k + 1
         self._n = n
-        a = np.concatenate((along.ravel(), along.ravel()))
-        c = np.concatenate((np.full(along.size, half_width_m), np.full(along.size, -half_width_m)))
-        # rows: left track (+Y_b) windows, then right; these turn (cos yaw, sin yaw) into x, y
+        # rows ordered (window offset, track, sample), left track (+Y_b) first: the window
+        # max then reduces the leading axis, an order of magnitude faster in numpy than a
+        # short inner one; these turn (cos yaw, sin yaw) into x, y
+        a = np.concatenate((along.T, along.T), axis=1).ravel()
+        c = np.concatenate(
+            (np.full((k + 1, n), half_width_m), np.full((k + 1, n), -half_width_m)), axis=1
+        ).ravel()
         self._to_x = np.stack((a, -c), axis=1)  # x = along cos - across sin
         self._to_y = np.stack((c, a), axis=1)  # y = along sin + across cos
         self.half_width_m = half_width_m
@@ -100,23 +104,26 @@ class PoseEvaluator:
         py += y_m
         z, src = grid.at(grid.index(px, py))
         assumed = src == FILLED
-        shape = (2, self._n, self._w, -1)
+        shape = (self._w, 2 * self._n, -1)
         # (2 tracks, n, window, P) -> highest read per window (NaN only if none). Sensed cells
         # first: an assumed cell counts only where its window has nothing sensed, so the
         # plane filled into a hole (often a shadow behind a crest, lower than the plane) never
         # props up a later pose.
         sensed = _window_max(np.where(assumed, np.nan, z), shape)
-        heights = np.where(np.isnan(sensed), _window_max(z, shape), sensed)
+        heights = np.where(np.isnan(sensed), _window_max(z, shape), sensed).reshape(2, self._n, -1)
         roll, pitch, _ = self.solver.solve(heights, self.half_width_m)
         # FILLED when assumed cells carry a real share of the pose (a few isolated filled
         # holes in sensed ground do not)
-        filled = np.count_nonzero(assumed, axis=0) > _FILLED_SHARE * src.shape[0]
+        if assumed.any():
+            filled = assumed.sum(axis=0) > _FILLED_SHARE * src.shape[0]
+        else:
+            filled = np.zeros(x_m.shape, bool)
         return CorridorPoses(h_m, x_m, y_m, yaw_rad, roll, pitch, filled)
 
 
 def _window_max(z: FloatArray, shape: tuple[int, ...]) -> FloatArray:
     """Highest non-NaN value per window (NaN where a window has none)."""
-    out: FloatArray = np.fmax.reduce(z.reshape(shape), axis=2)
+    out: FloatArray = np.fmax.reduce(z.reshape(shape), axis=0)
     return out
 
 

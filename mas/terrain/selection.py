@@ -21,11 +21,11 @@ Duplicates are removed. Items 1-3 are at most 7 samples, so they always fit.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from mas.terrain.bounds_vec import bounds_arrays
 from vehicle.params import G, VehicleParams
 from vehicle.prediction import MAX_SAMPLES, SampleFlag, TerrainSample
 
@@ -83,66 +83,67 @@ class _Side:
 
 
 class _Cols:
-    """Bounds and classes of every known sample as Python lists (a few dozen entries: list
-    arithmetic beats a numpy call per quantity here). The algebra is bounds_vec's."""
+    """Bounds and classes of every known sample as Python lists, computed in one loop.
+
+    For a few dozen samples plain float arithmetic beats a numpy call per quantity. The algebra
+    is that of mas.terrain.bounds_vec (eq 26, 28, 29 with the reverse fix, Table 2 / 3 first
+    match), which tests/terrain check against vehicle.stability.
+    """
 
     def __init__(
         self,
         p: VehicleParams,
-        roll: FloatArray,
-        pitch: FloatArray,
-        dist: FloatArray,
+        roll: list[float],
+        pitch: list[float],
+        dist: list[float],
         v_mps: float,
     ) -> None:
-        back = dist < 0
-        b = bounds_arrays(p, roll, pitch, np.where(back, -abs(v_mps), abs(v_mps)), np.abs(dist))
-        self.a_lb: list[float] = b.a_lb.tolist()
-        self.a_ub: list[float] = b.a_ub.tolist()
-        self.vw_lb: list[float] = b.vw_lb.tolist()
-        self.vw_ub: list[float] = b.vw_ub.tolist()
-        self.w_lb: list[float] = b.omega_lb.tolist()
-        self.w_ub: list[float] = b.omega_ub.tolist()
-        self.back: list[bool] = back.tolist()
-        self._p = p
         a_c, w_max = p.a_c_mps2, p.omega_max_rad_s
-        self.margin = [
-            min(u, -lo, vu, -vl) / G
-            for u, lo, vu, vl in zip(self.a_ub, self.a_lb, self.vw_ub, self.vw_lb, strict=True)
-        ]
-        # Table 2 / 3 first-match classes, as bounds_vec.stop_classes
-        self.absolute = [u < -a_c or lo > a_c for u, lo in zip(self.a_ub, self.a_lb, strict=True)]
-        self.must = [u < 0 and not ab for u, ab in zip(self.a_ub, self.absolute, strict=True)]
-        self.hold = [
-            a_c > u >= 0 and not ab for u, ab in zip(self.a_ub, self.absolute, strict=True)
-        ]
-        self.ccw = [
-            lo > -a_c and u >= a_c and not ab
-            for u, lo, ab in zip(self.a_ub, self.a_lb, self.absolute, strict=True)
-        ]
-        self.c1 = [wu < -w_max for wu in self.w_ub]
-        self.c2 = [wl > w_max and wu >= -w_max for wl, wu in zip(self.w_lb, self.w_ub, strict=True)]
-        self.nogo = [
-            u < 0 or lo > 0 or vu < 0 or vl > 0
-            for u, lo, vu, vl in zip(self.a_ub, self.a_lb, self.vw_ub, self.vw_lb, strict=True)
-        ]
-        self.stop = [
-            ng or ab or mu or cc or x1 or x2 or (bk and ho)  # reversing cannot brake on hold
-            for ng, ab, mu, cc, x1, x2, bk, ho in zip(
-                self.nogo,
-                self.absolute,
-                self.must,
-                self.ccw,
-                self.c1,
-                self.c2,
-                self.back,
-                self.hold,
-                strict=True,
-            )
-        ]
-
-    @property
-    def classes(self) -> list[list[bool]]:
-        return [self.nogo, self.absolute, self.must, self.ccw, self.c1, self.c2]
+        lp = p.track_length_m / (2.0 * p.cg_height_m)
+        lr = (p.track_width_m / 2.0) / p.cg_height_m
+        v = abs(v_mps)
+        two_ac = 2.0 * a_c
+        cols: tuple[list[Any], ...] = tuple([] for _ in range(14))
+        (a_lbs, a_ubs, w_lbs, w_ubs, margins, stops, holds) = cols[:7]
+        (nogos, absolutes, musts, ccws, c1s, c2s, backs) = cols[7:]
+        for r, pt, d in zip(roll, pitch, dist, strict=True):
+            cp = math.cos(pt)
+            kx = -math.sin(pt)
+            ky = math.sin(r) * cp
+            kz = math.cos(r) * cp
+            a_lb = -G * (lp * kz + kx)
+            a_ub = G * (lp * kz - kx)
+            vw_lb = -G * (ky + lr * kz)
+            vw_ub = -G * (ky - lr * kz)
+            back = d < 0
+            reach = math.sqrt(v * v + two_ac * abs(d))
+            s = min(reach, p.v_rev_max_mps if back else p.v_max_mps)
+            w_lb, w_ub = (-vw_ub / s, -vw_lb / s) if back else (vw_lb / s, vw_ub / s)
+            absolute = a_ub < -a_c or a_lb > a_c
+            must = a_ub < 0 and not absolute
+            hold = a_c > a_ub >= 0 and not absolute
+            ccw = a_lb > -a_c and a_ub >= a_c and not absolute
+            c1 = w_ub < -w_max
+            c2 = w_lb > w_max and not c1
+            nogo = a_ub < 0 or a_lb > 0 or vw_ub < 0 or vw_lb > 0
+            a_lbs.append(a_lb)
+            a_ubs.append(a_ub)
+            w_lbs.append(w_lb)
+            w_ubs.append(w_ub)
+            margins.append(min(a_ub, -a_lb, vw_ub, -vw_lb) / G)
+            # reversing brakes with a > 0: where a_ub < a_c it cannot stop, so it is a stop too
+            stops.append(nogo or absolute or must or ccw or c1 or c2 or (back and hold))
+            holds.append(hold)
+            nogos.append(nogo)
+            absolutes.append(absolute)
+            musts.append(must)
+            ccws.append(ccw)
+            c1s.append(c1)
+            c2s.append(c2)
+            backs.append(back)
+        self.a_lb, self.a_ub, self.w_lb, self.w_ub = a_lbs, a_ubs, w_lbs, w_ubs
+        self.margin, self.stop, self.hold = margins, stops, holds
+        self.classes: list[list[bool]] = [nogos, absolutes, musts, ccws, c1s, c2s]
 
 
 def select_samples(
@@ -165,9 +166,10 @@ def select_samples(
     )
     if known.size == 0:
         return (current,)
-    d_arr = distance_m[known]
-    cols = _Cols(p, roll_rad[known], pitch_rad[known], d_arr, v_mps)
-    dist: list[float] = d_arr.tolist()
+    dist: list[float] = distance_m[known].tolist()
+    rolls: list[float] = roll_rad[known].tolist()
+    pitches: list[float] = pitch_rad[known].tolist()
+    cols = _Cols(p, rolls, pitches, dist, v_mps)
     ahead = _Side([i for i, d in enumerate(dist) if d > 0], dist, reach_ahead_m, cols)
     behind = _Side([i for i, d in enumerate(dist) if d < 0], dist, reach_behind_m, cols)
     active, other = (behind, ahead) if reverse else (ahead, behind)
@@ -187,8 +189,6 @@ def select_samples(
             if i not in chosen:
                 chosen.append(i)
     picked = sorted(chosen[:room], key=lambda i: dist[i])
-    rolls = roll_rad[known].tolist()
-    pitches = pitch_rad[known].tolist()
     fl = flags[known].tolist()
     return (
         current,
