@@ -97,7 +97,9 @@ class PoseEvaluator:
         yaw_rad: FloatArray,
         h_m: FloatArray,
     ) -> CorridorPoses:
-        cs = np.stack((np.cos(yaw_rad), np.sin(yaw_rad)))  # (2, P)
+        cs = np.empty((2, yaw_rad.size))
+        np.cos(yaw_rad, out=cs[0])
+        np.sin(yaw_rad, out=cs[1])
         px = self._to_x @ cs
         px += x_m
         py = self._to_y @ cs
@@ -127,6 +129,21 @@ def _window_max(z: FloatArray, shape: tuple[int, ...]) -> FloatArray:
     return out
 
 
+_PREV: dict[tuple[int, int], NDArray[np.intp]] = {}
+
+
+def _prev_index(size: int, n_ahead: int) -> NDArray[np.intp]:
+    """Index of each pose's predecessor toward the vehicle (0 for the first of each side)."""
+    prev = _PREV.get((size, n_ahead))
+    if prev is None:
+        prev = np.arange(-1, size - 1)
+        prev[0] = 0
+        if 1 + n_ahead < size:
+            prev[1 + n_ahead] = 0
+        prev = _PREV.setdefault((size, n_ahead), prev)
+    return prev
+
+
 def path_distances(
     h_m: FloatArray, pitch_rad: FloatArray, pitch_now_rad: float, n_ahead: int
 ) -> FloatArray:
@@ -138,11 +155,11 @@ def path_distances(
     """
     p = np.where(np.isfinite(pitch_rad), pitch_rad, pitch_now_rad)
     p[0] = pitch_now_rad
-    prev = np.arange(-1, h_m.size - 1)
-    prev[0] = 0
-    if 1 + n_ahead < h_m.size:
-        prev[1 + n_ahead] = 0  # both sides start from the current pose
-    ds = np.abs(h_m - h_m[prev]) / np.cos(0.5 * (p + p[prev]))
+    prev = _prev_index(h_m.size, n_ahead)  # both sides start from the current pose
+    mean = p + p[prev]
+    mean *= 0.5
+    ds = np.abs(h_m - h_m[prev])
+    ds /= np.cos(mean)
     ds[0] = 0.0
     total = np.cumsum(ds)
     total[1 + n_ahead :] -= total[n_ahead]  # restart the sum behind
