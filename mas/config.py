@@ -8,7 +8,7 @@ from pathlib import Path
 from common.config import load_config
 from mas.inclinometer.config import InclinometerConfig
 from mas.terrain.config import TerrainConfig
-from mas.terrain.full import check_fits
+from mas.terrain.mapping import check_fits
 from vehicle import VehicleParams
 
 

@@ -26,6 +26,7 @@ CORE_MODULES = [
     "mas.terrain.selection",
     "mas.terrain.resting",
     "mas.terrain.grid",
+    "mas.terrain.mapping",
 ]
 FORBIDDEN = ["asyncio", "socket", "serial", "cv2", "evdev", "selectors"]
 

@@ -25,19 +25,22 @@ from numpy.typing import NDArray
 from mas.inclinometer.compensation import AttitudeCompensator
 from mas.terrain.config import TerrainConfig
 from mas.terrain.corridor import CorridorPoses, PoseEvaluator, arc_poses, path_distances
-from mas.terrain.grid import BRIDGED, MEASURED, HeightGrid, IntArray
+from mas.terrain.grid import HeightGrid, IntArray
 from mas.terrain.health import SensorHealth
+from mas.terrain.mapping import (
+    ANCHOR_MAX_JUMP_M,
+    anchored_height,
+    blind_zone_cells,
+    bridge_points,
+    check_fits,
+    rotation,
+)
 from mas.terrain.selection import select_samples
 from vehicle.params import VehicleParams
 from vehicle.prediction import SampleFlag, TerrainPrediction, TerrainSample, TerrainStatus
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
-_NO_POINTS = np.empty((0, 3))
-
-_CONTACT_BAND_M = 0.01  # cells this close to the highest above the body plane are in contact
-_ANCHOR_MIN_CELLS = 10  # fewer sensed cells under the tracks: keep dead reckoning
-_ANCHOR_MAX_JUMP_M = 0.10  # a larger correction is not the map: keep dead reckoning
 
 
 @dataclass(frozen=True)
@@ -97,7 +100,6 @@ class FullTerrainModel:
                 np.concatenate((np.full(fx.size, self._hw), np.full(fx.size, -self._hw))),
             )
         )  # (2, F): body (x, y) of the cells under both tracks
-        self._t_cache: dict[int, FloatArray] = {}
         check_fits(vehicle, c)
         reach = self.grid.reach_m
         self._r2 = reach * reach  # line points beyond the window are not kept
@@ -173,7 +175,7 @@ class FullTerrainModel:
         self._integrate(dt, v_mps, omega_rad_s, att)
         if self.grid.follow(self.x_m, self.y_m):
             self.stats.recentres += 1
-        r_wb = _rotation(att[0], att[1], self.yaw_rad) if att is not None else None
+        r_wb = rotation(att[0], att[1], self.yaw_rad) if att is not None else None
 
         self._standing = abs(v_mps) < self.cfg.standing_speed_mps
         line = self._usable_line(points_b) if camera == SensorHealth.OK else None
@@ -264,25 +266,11 @@ class FullTerrainModel:
         self._last_v, self._last_w = v, w
 
     def _anchor_height(self, r_wb: FloatArray, idx: IntArray) -> None:
-        """Set the vehicle's height from the sensed cells ``idx`` under its tracks.
-
-        Dead reckoning (dz = -ds sin(pitch)) misses the rise and fall of the centre while the
-        body pivots about a track end (onto a ramp, over a crest), and every line written
-        meanwhile would carry that error as a false step. With the attitude known, the body
-        rests on the cells whose height above its plane is greatest; the mean of those within
-        ``_CONTACT_BAND_M`` of the greatest is the height (a mean, not the max, so sensor noise
-        does not ratchet the map upward line after line).
-        """
-        src = self.grid.source.reshape(-1)[idx]
-        sensed = (src == MEASURED) | (src == BRIDGED)
-        if int(np.count_nonzero(sensed)) < _ANCHOR_MIN_CELLS:
-            return
-        resid = self.grid.heights.reshape(-1)[idx[sensed]] - r_wb[2, :2] @ self._foot_b[:, sensed]
-        top = float(resid.max())
-        z_grid = float(resid[resid >= top - _CONTACT_BAND_M].mean())
-        if abs(z_grid - self.z_m) < _ANCHOR_MAX_JUMP_M:
+        """Set the vehicle's height from the map under its tracks (mapping.anchored_height)."""
+        z = anchored_height(self.grid, r_wb, idx, self._foot_b)
+        if z is not None and abs(z - self.z_m) < ANCHOR_MAX_JUMP_M:
             self.stats.anchored += 1
-            self.z_m = z_grid
+            self.z_m = z
 
     def _usable_line(self, points_b: FloatArray) -> tuple[FloatArray, BoolArray] | None:
         """The points and their valid rows, or None when there are too few."""
@@ -316,7 +304,10 @@ class FullTerrainModel:
         world = line_b @ r_wb.T
         world += np.array([self.x_m, self.y_m, self.z_m])
         meas = world[valid]
-        bridged = self._bridges(world, valid)
+        bridged = bridge_points(
+            self._prev_line, self._prev_valid, world, valid, stride=self._stride, cfg=self.cfg
+        )
+        self.stats.bridged_points += bridged.shape[0]
         nb = bridged.shape[0]
         if nb:
             idx = grid.index(
@@ -342,41 +333,6 @@ class FullTerrainModel:
         far = float(central.max()) if central.size else float(xb.max())
         self._line_far_h = far * math.cos((self._att or (0.0, 0.0))[1])
 
-    def _bridges(self, world: FloatArray, valid: BoolArray) -> FloatArray:
-        """(M, 3) points every cell along the strip the line swept since the last cycle: the
-        same camera column in consecutive lines, joined where the segment is shorter than
-        ``bridge_max_m`` and flatter than ``bridge_max_dz_m``. Longer or steeper segments are
-        occlusions or jumps and stay unknown. Columns closer than ~0.7 cell sweep the same
-        cells, so only every ``stride``-th column is joined."""
-        c = self.cfg
-        prev = self._prev_line
-        if prev is None or prev.shape != world.shape:
-            return _NO_POINTS
-        cols = np.flatnonzero(valid & self._prev_valid)[:: self._stride]
-        if cols.size == 0:
-            return _NO_POINTS
-        a = prev[cols]
-        d = world[cols]
-        d -= a
-        l2 = d[:, 0] * d[:, 0]
-        l2 += d[:, 1] * d[:, 1]
-        ok = (
-            (l2 > c.cell_m * c.cell_m)
-            & (l2 <= c.bridge_max_m**2)
-            & (np.abs(d[:, 2]) <= c.bridge_max_dz_m)
-        )
-        if not ok.any():
-            return _NO_POINTS
-        a, d = a[ok], d[ok]
-        k = math.ceil(math.sqrt(float(l2[ok].max())) / c.cell_m)
-        t = self._t_cache.get(k)
-        if t is None:
-            t = self._t_cache.setdefault(k, np.linspace(0.0, 1.0, k + 1)[1:-1, None])
-        pts = a[:, None, :] + t * d[:, None, :]
-        out: FloatArray = pts.reshape(-1, 3)
-        self.stats.bridged_points += out.shape[0]
-        return out
-
     def _fill(self, r_wb: FloatArray, xb: FloatArray, yb: FloatArray) -> None:
         """Never-sensed cells at body (xb, yb) take the current contact plane (Z_b = 0)."""
         x = self.x_m + r_wb[0, 0] * xb + r_wb[0, 1] * yb
@@ -395,18 +351,8 @@ class FullTerrainModel:
     def _fill_blind_zone(self, line: tuple[FloatArray, BoolArray], r_wb: FloatArray) -> None:
         """Paper assumption 2: the unseen ground between the tracks and the line is as the
         vehicle's own contact plane."""
-        line_b, valid = line
-        yl = line_b[valid, 1]
-        xl = line_b[valid, 0]
-        order = np.argsort(yl)
-        yl, xl = yl[order], xl[order]
-        cell = self.cfg.cell_m
-        ys = np.arange(yl[0], yl[-1] + 1e-9, 0.7 * cell)
-        x_end = np.interp(ys, yl, xl)
-        xs = np.arange(-self.p.track_length_m / 2.0, float(x_end.max()) + 1e-9, 0.7 * cell)
-        gx, gy = np.meshgrid(xs, ys)
-        inside = gx < x_end[:, None]
-        self._fill(r_wb, gx[inside], gy[inside])
+        xb, yb = blind_zone_cells(line[0], line[1], self.p.track_length_m, self.cfg.cell_m)
+        self._fill(r_wb, xb, yb)
 
     def _curvature(self, v: float, w: float, commanded: float | None) -> float:
         limit = 1.0 / self._hw  # tighter than pivoting about one track is not a path
@@ -463,33 +409,6 @@ class FullTerrainModel:
         if ahead_m <= 0:
             return TerrainStatus.UNKNOWN
         return TerrainStatus.OK
-
-
-def check_fits(vehicle: VehicleParams, cfg: TerrainConfig) -> None:
-    """The corridor must lie inside the grid window: ValueError("terrain.key: problem; fix")."""
-    reach = HeightGrid(cfg.cell_m, cfg.window_m).reach_m
-    need = max(cfg.max_ahead_m, cfg.max_behind_m) + vehicle.track_length_m / 2
-    need += vehicle.track_width_m / 2
-    if need > reach:
-        raise ValueError(
-            f"terrain.max_ahead_m: the corridor reaches {need:.2f} m from the vehicle but a "
-            f"{cfg.window_m} m window holds {reach:.2f} m; enlarge terrain.window_m or shorten "
-            "terrain.max_ahead_m / max_behind_m"
-        )
-
-
-def _rotation(roll: float, pitch: float, yaw: float) -> FloatArray:
-    """vehicle.frames.rotation (Rz Ry Rx) in closed form: one array instead of five."""
-    cr, sr = math.cos(roll), math.sin(roll)
-    cp, sp = math.cos(pitch), math.sin(pitch)
-    cy, sy = math.cos(yaw), math.sin(yaw)
-    return np.array(
-        [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
-    )
 
 
 def _reach(dist: FloatArray, known: BoolArray) -> tuple[float, float]:

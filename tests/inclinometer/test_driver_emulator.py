@@ -166,3 +166,24 @@ def test_config_refuses_polled_mip():
     """MIP devices stream: polled mode with protocol mip is a configuration error."""
     with pytest.raises(ValueError, match="continuous"):
         InclinometerConfig(protocol="mip", mode="polled")
+
+
+def test_emulator_parses_commands_byte_by_byte():
+    """Commands split into single bytes still work: 0x0E answers, 10 00 0e / 10 00 00 switch
+    continuous mode, unknown bytes are counted, not fatal."""
+    sent: list[bytes] = []
+
+    def capture(data: bytes) -> int:
+        sent.append(data)
+        return len(data)
+
+    emu = InclinometerEmulator(lambda: (ROLL, PITCH, 0.0))
+    emu.port.write = capture  # type: ignore[method-assign]
+    for b in gx1.START_CONTINUOUS:
+        emu._on_bytes(bytes([b]))
+    started = emu.streaming
+    for b in gx1.STOP_CONTINUOUS + b"\x0e" + b"\x77":
+        emu._on_bytes(bytes([b]))
+    assert started and not emu.streaming
+    assert emu.stats.polls == 1 and emu.stats.unknown_bytes == 1
+    assert len(sent) == 1 and len(sent[0]) == 11

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from mas.terrain import FullTerrainModel, SensorHealth, TerrainConfig
-from mas.terrain.full import check_fits
+from mas.terrain.mapping import check_fits
 from tests.terrain import harness as H
 from vehicle.prediction import MAX_SAMPLES, SampleFlag, TerrainPrediction, TerrainStatus
 
