@@ -6,7 +6,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from common.config import load_config
+from mas.inclinometer.config import InclinometerConfig
 from mas.motors.config import MotorsConfig
+from mas.terrain.config import TerrainConfig
+from mas.terrain.mapping import check_fits
 from vehicle import VehicleParams
 
 
@@ -33,6 +36,11 @@ class MasConfig:
     vehicle: VehicleParams = field(default_factory=VehicleParams)
     link: MasLinkConfig = field(default_factory=MasLinkConfig)
     motors: MotorsConfig = field(default_factory=MotorsConfig)
+    inclinometer: InclinometerConfig = field(default_factory=InclinometerConfig)
+    terrain: TerrainConfig = field(default_factory=TerrainConfig)
+
+    def __post_init__(self) -> None:
+        check_fits(self.vehicle, self.terrain)  # the corridor must fit the terrain window
 
 
 def load_mas_config(path: str | Path | None) -> MasConfig:

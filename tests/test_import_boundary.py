@@ -54,6 +54,19 @@ CORE_MODULES = [
     "sim.world",
     "sim.families",
     "sim.toml_writer",
+    "mas.inclinometer",
+    "mas.inclinometer.gx1",
+    "mas.inclinometer.mip",
+    "mas.inclinometer.mount",
+    "mas.inclinometer.compensation",
+    "mas.inclinometer.config",
+    "mas.terrain",
+    "mas.terrain.full",
+    "mas.terrain.paper",
+    "mas.terrain.selection",
+    "mas.terrain.resting",
+    "mas.terrain.grid",
+    "mas.terrain.mapping",
 ]
 FORBIDDEN = ["asyncio", "socket", "serial", "cv2", "evdev", "selectors"]
 

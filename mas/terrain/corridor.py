@@ -1,0 +1,167 @@
+"""The vehicle's predicted resting attitude along its path, from the height grid.
+
+Poses lie on the arc of constant curvature through the current pose, at even horizontal spacing;
+at each, the heights under both track centre lines (y = +/-W/2) are read from the grid and the
+rigid-track resting pose of ``vehicle.pose`` (solved by mas.terrain.resting) gives the attitude.
+Heights are read at twice the solver's sample density and max-pooled onto its samples, so a
+feature narrower than a sample spacing still lifts the track. A pose with any unknown cell under
+a track is unknown (NaN), never flat. Path distances are the 3-D distance travelled, the
+horizontal arc length divided by cos(pitch) along the way, so they match odometry.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mas.terrain.grid import FILLED, HeightGrid
+from mas.terrain.resting import RestingSolver
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+_FILLED_SHARE = 0.1
+
+
+def arc_poses(
+    x0: float, y0: float, yaw0: float, curvature_per_m: float, h_m: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Poses after a signed horizontal arc length h along a path of constant curvature."""
+    if abs(curvature_per_m) < 1e-6:
+        c, s = np.cos(yaw0), np.sin(yaw0)
+        return x0 + c * h_m, y0 + s * h_m, np.full_like(h_m, yaw0)
+    k = curvature_per_m
+    yaw = yaw0 + k * h_m
+    x = x0 + (np.sin(yaw) - np.sin(yaw0)) / k
+    y = y0 - (np.cos(yaw) - np.cos(yaw0)) / k
+    return x, y, yaw
+
+
+@dataclass(frozen=True)
+class CorridorPoses:
+    h_m: FloatArray  # signed horizontal arc length
+    x_m: FloatArray
+    y_m: FloatArray
+    yaw_rad: FloatArray
+    roll_rad: FloatArray  # NaN where unknown
+    pitch_rad: FloatArray
+    filled: BoolArray  # over a tenth of the cells under the tracks are assumed (FILLED)
+
+    @property
+    def known(self) -> BoolArray:
+        return np.isfinite(self.roll_rad) & np.isfinite(self.pitch_rad)
+
+
+class PoseEvaluator:
+    """Resting poses on the grid for one vehicle geometry (pose axis last throughout).
+
+    The solver uses ``n`` samples per track at ``track_step_m``; each is the highest sensed
+    grid cell among reads at finer steps (below a cell) within half a step around it, so narrow
+    rocks are never stepped over and the profile errs high, the safe side. A window with no
+    sensed cell at all is unknown; an isolated hole in an otherwise sensed window is not (the
+    map is written point by point, and a diagonal strip can miss a cell corner).
+    """
+
+    def __init__(
+        self, track_length_m: float, track_step_m: float, half_width_m: float, cell_m: float
+    ) -> None:
+        n = max(2, int(np.ceil(track_length_m / track_step_m)) + 1)
+        centres = np.linspace(-track_length_m / 2, track_length_m / 2, n)
+        self.solver = RestingSolver(centres)
+        spacing = track_length_m / (n - 1)
+        k = max(1, int(np.ceil(spacing / (0.9 * cell_m))))
+        # each window: k + 1 reads from -half to +half a step, clipped to the track
+        offs = np.linspace(-spacing / 2, spacing / 2, k + 1)
+        along = np.clip(centres[:, None] + offs[None, :], -track_length_m / 2, track_length_m / 2)
+        self._w = k + 1
+        self._n = n
+        # rows ordered (window offset, track, sample), left track (+Y_b) first: the window
+        # max then reduces the leading axis, an order of magnitude faster in numpy than a
+        # short inner one; these turn (cos yaw, sin yaw) into x, y
+        a = np.concatenate((along.T, along.T), axis=1).ravel()
+        c = np.concatenate(
+            (np.full((k + 1, n), half_width_m), np.full((k + 1, n), -half_width_m)), axis=1
+        ).ravel()
+        self._to_x = np.stack((a, -c), axis=1)  # x = along cos - across sin
+        self._to_y = np.stack((c, a), axis=1)  # y = along sin + across cos
+        self.half_width_m = half_width_m
+
+    def evaluate(
+        self,
+        grid: HeightGrid,
+        *,
+        x_m: FloatArray,
+        y_m: FloatArray,
+        yaw_rad: FloatArray,
+        h_m: FloatArray,
+    ) -> CorridorPoses:
+        cs = np.empty((2, yaw_rad.size))
+        np.cos(yaw_rad, out=cs[0])
+        np.sin(yaw_rad, out=cs[1])
+        px = self._to_x @ cs
+        px += x_m
+        py = self._to_y @ cs
+        py += y_m
+        z, src = grid.at(grid.index(px, py))
+        assumed = src == FILLED
+        shape = (self._w, 2 * self._n, -1)
+        # (2 tracks, n, window, P) -> highest read per window (NaN only if none). Sensed cells
+        # first: an assumed cell counts only where its window has nothing sensed, so the
+        # plane filled into a hole (often a shadow behind a crest, lower than the plane) never
+        # props up a later pose.
+        sensed = _window_max(np.where(assumed, np.nan, z), shape)
+        heights = np.where(np.isnan(sensed), _window_max(z, shape), sensed).reshape(2, self._n, -1)
+        roll, pitch, _ = self.solver.solve(heights, self.half_width_m)
+        # FILLED when assumed cells carry a real share of the pose (a few isolated filled
+        # holes in sensed ground do not)
+        if assumed.any():
+            filled = assumed.sum(axis=0) > _FILLED_SHARE * src.shape[0]
+        else:
+            filled = np.zeros(x_m.shape, bool)
+        return CorridorPoses(h_m, x_m, y_m, yaw_rad, roll, pitch, filled)
+
+
+def _window_max(z: FloatArray, shape: tuple[int, ...]) -> FloatArray:
+    """Highest non-NaN value per window (NaN where a window has none)."""
+    out: FloatArray = np.fmax.reduce(z.reshape(shape), axis=0)
+    return out
+
+
+_PREV: dict[tuple[int, int], NDArray[np.intp]] = {}
+
+
+def _prev_index(size: int, n_ahead: int) -> NDArray[np.intp]:
+    """Index of each pose's predecessor toward the vehicle (0 for the first of each side)."""
+    prev = _PREV.get((size, n_ahead))
+    if prev is None:
+        prev = np.arange(-1, size - 1)
+        prev[0] = 0
+        if 1 + n_ahead < size:
+            prev[1 + n_ahead] = 0
+        prev = _PREV.setdefault((size, n_ahead), prev)
+    return prev
+
+
+def path_distances(
+    h_m: FloatArray, pitch_rad: FloatArray, pitch_now_rad: float, n_ahead: int
+) -> FloatArray:
+    """Signed path distance to each pose, laid out [current, ahead..., behind...] with |h|
+    increasing within each side.
+
+    Each horizontal step is stretched by 1/cos of the pitch over it (the mean of its ends; an
+    unknown pitch counts as the current one), so distances match what odometry will count.
+    """
+    p = np.where(np.isfinite(pitch_rad), pitch_rad, pitch_now_rad)
+    p[0] = pitch_now_rad
+    prev = _prev_index(h_m.size, n_ahead)  # both sides start from the current pose
+    mean = p + p[prev]
+    mean *= 0.5
+    ds = np.abs(h_m - h_m[prev])
+    ds /= np.cos(mean)
+    ds[0] = 0.0
+    total = np.cumsum(ds)
+    total[1 + n_ahead :] -= total[n_ahead]  # restart the sum behind
+    out: FloatArray = np.sign(h_m) * total
+    return out
