@@ -14,6 +14,8 @@ CORE_MODULES = [
     "sim.heightmap",
     "sim.laser_raycast",
     "rcs.input.script",
+    "mas.perception.laser_line",
+    "mas.perception.synthetic",
 ]
 FORBIDDEN = ["asyncio", "socket", "serial", "cv2", "evdev", "selectors"]
 

@@ -1,0 +1,326 @@
+"""Finding the laser line in a grey camera frame: one sub-pixel row per image column.
+
+Two methods, chosen by ``[laser_line] method``:
+
+``paper``
+    The adaptive vertical threshold of eq 3-5, exactly as written: T_v(u) is the maximum of
+    column u and the line is every pixel at or above it. :func:`paper_line_mask` returns that
+    binary image. For the common per-column API a column's row is the MEAN row of its set pixels
+    (so a saturated run gives its middle; a column of equal values gives its middle row). The
+    paper never rejects a column: every column has at least one pixel at its own maximum.
+
+``default``
+    Per column: the brightest 8-row block (exact, via a packed value/block max), a window of
+    that block plus a margin on either side, the local background (the darker of the window's
+    two end rows, a 2-row subsample next to the line), and the centroid of the intensity above
+    half the peak's contrast. The centroid is unbiased for any symmetric profile, so a saturated
+    plateau of laser width gives its centre without a special case. A column has NO row when
+    its peak stands less than ``min_contrast`` above the background (no line, occlusion, noise)
+    or its equivalent width exceeds ``max_width_px`` (glare, sky, reflections, wide plateaus).
+
+Rows count pixel centres from the top: 12.0 is the centre of the 13th row. Columns without a
+line are NaN. Everything is vectorised: no Python loop over columns, and only small windows
+around each column's peak are gathered (DESIGN.md §4 has the timing budget).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from enum import IntEnum
+from functools import cached_property
+from typing import Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float32]
+BoolArray = NDArray[np.bool_]
+U8Image = NDArray[np.uint8]
+
+_U16_256 = np.uint16(256)
+_U16_HIGH = np.uint16(0xFF00)
+_F32_NAN = np.float32(np.nan)
+BLOCK_ROWS = 8  # rows per block of the coarse peak search; more rows = smaller LUT, wider window
+
+
+class ColumnStatus(IntEnum):
+    LINE = 0  # a laser-like peak: the row is valid
+    NO_PEAK = 1  # the brightest pixel is not far enough above the background
+    TOO_WIDE = 2  # bright but wider than a laser line: glare, sky, reflection
+
+
+@dataclass(frozen=True)
+class LaserLineConfig:
+    """The ``[laser_line]`` section."""
+
+    method: Literal["default", "paper"] = field(
+        default="default",
+        metadata={"help": "default = sub-pixel peak with rejection; paper = eq 3-5 as written"},
+    )
+    min_contrast: int = field(
+        default=25,
+        metadata={
+            "ge": 2,
+            "le": 254,
+            "help": "grey levels the peak must stand above the local background",
+        },
+    )
+    max_width_px: float = field(
+        default=8.0,
+        metadata={
+            "gt": 0.5,
+            "le": 64,
+            "help": "widest laser-like peak (equivalent width at half contrast)",
+        },
+    )
+    min_confidence: float = field(
+        default=0.2,
+        metadata={
+            "ge": 0,
+            "lt": 1,
+            "help": "least (peak - background) / peak: rejects faint humps on glare and sky",
+        },
+    )
+    saturation_level: int = field(
+        default=250,
+        metadata={"ge": 1, "le": 255, "help": "grey level at or above which a peak is saturated"},
+    )
+
+
+@dataclass(frozen=True)
+class LineDetails:
+    """Per-column diagnostics of a detection (computed on first use)."""
+
+    confidence: FloatArray  # (peak - background) / peak in [0, 1]; 0 where there is no line
+    width: FloatArray  # equivalent width (px) at half contrast: a rectangle's width, 0.62 FWHM
+    peak: NDArray[np.uint8]  # brightest grey level of each column's window
+    background: NDArray[np.uint8]  # local background grey level
+    saturated: BoolArray  # peak >= saturation_level
+    status: NDArray[np.uint8]  # ColumnStatus per column
+
+
+@dataclass(frozen=True, eq=False)
+class LaserLine:
+    """A detection: ``rows[c]`` is the sub-pixel row of the line in column c, NaN for none."""
+
+    rows: FloatArray
+    method: str
+    _details: Callable[[], LineDetails] = field(repr=False)
+
+    @property
+    def columns(self) -> int:
+        return int(self.rows.shape[0])
+
+    @cached_property
+    def details(self) -> LineDetails:
+        return self._details()
+
+    @property
+    def valid(self) -> BoolArray:
+        return ~np.isnan(self.rows)
+
+    @property
+    def confidence(self) -> FloatArray:
+        return self.details.confidence
+
+    @property
+    def width(self) -> FloatArray:
+        return self.details.width
+
+    @property
+    def saturated(self) -> BoolArray:
+        return self.details.saturated
+
+    @property
+    def status(self) -> NDArray[np.uint8]:
+        return self.details.status
+
+    def detection_rate(self) -> float:
+        return float(np.mean(self.valid)) if self.rows.size else 0.0
+
+
+def paper_line_mask(image: U8Image) -> BoolArray:
+    """Eq 3-5: F_VT(u, u2) = 1 where F(u, u2) >= T_v(u) = max over u2 of F(u, u2)."""
+    img = _check_image(image)
+    mask: BoolArray = img >= img.max(axis=0)
+    return mask
+
+
+class LaserLineExtractor:
+    """Extracts the line from frames of any size; reuses buffers per frame shape.
+
+    Not thread-safe: use one extractor per thread (the MAS has a single perception loop).
+    """
+
+    def __init__(self, config: LaserLineConfig | None = None) -> None:
+        self.config = config or LaserLineConfig()
+        self._plans: dict[tuple[int, int], _PeakPlan] = {}
+
+    def __call__(self, image: U8Image) -> LaserLine:
+        img = _check_image(image)
+        if self.config.method == "paper":
+            return _paper_line(img, self.config)
+        shape = (int(img.shape[0]), int(img.shape[1]))
+        plan = self._plans.get(shape)
+        if plan is None:
+            plan = self._plans[shape] = _PeakPlan(shape[0], shape[1], self.config)
+        return plan.extract(img)
+
+
+def extract_laser_line(image: U8Image, config: LaserLineConfig | None = None) -> LaserLine:
+    """One-off extraction (builds the lookup tables each call; keep an extractor for a stream)."""
+    return LaserLineExtractor(config)(image)
+
+
+def _check_image(image: U8Image) -> U8Image:
+    if (
+        type(image) is np.ndarray
+        and image.dtype == np.uint8
+        and image.ndim == 2
+        and image.flags.c_contiguous
+        and image.shape[0] >= 3
+    ):
+        return image
+    arr = np.asarray(image)
+    if arr.ndim != 2:
+        raise ValueError(
+            f"laser line: expected a 2-D grey image, got shape {arr.shape}; "
+            "convert colour frames with mas.camera.frames.to_grey"
+        )
+    if arr.dtype != np.uint8:
+        raise ValueError(f"laser line: expected 8-bit pixels (uint8), got {arr.dtype}")
+    if arr.shape[0] < 3 or arr.shape[1] < 1:
+        raise ValueError(f"laser line: image of {arr.shape[1]}x{arr.shape[0]} px is too small")
+    return np.ascontiguousarray(arr)
+
+
+def _paper_line(img: U8Image, cfg: LaserLineConfig) -> LaserLine:
+    t_v = img.max(axis=0)
+    mask = img >= t_v
+    count = mask.sum(axis=0)
+    ramp = np.arange(img.shape[0], dtype=np.float64)
+    rows = ((ramp @ mask) / count).astype(np.float32)
+
+    def details() -> LineDetails:
+        w = rows.shape[0]
+        return LineDetails(
+            confidence=np.ones(w, np.float32),
+            width=count.astype(np.float32),
+            peak=t_v,
+            background=np.zeros(w, np.uint8),
+            saturated=t_v >= cfg.saturation_level,
+            status=np.zeros(w, np.uint8),
+        )
+
+    return LaserLine(rows, "paper", details)
+
+
+class _PeakPlan:
+    """Lookup tables and buffers for one frame shape (default method).
+
+    Stage 1 finds each column's brightest block exactly: block maxima are packed as
+    (value << 8 | block) in uint16 so one max-reduce yields value and block together (numpy's
+    argmax over axis 0 costs ~14x a max). Stage 2 gathers a (G, W) window: the block plus
+    ``margin`` rows either side. Per-column quantities come from 65536-entry tables indexed by
+    the packed words, which replaces a dozen small array operations by one gather each.
+    """
+
+    def __init__(self, height: int, width: int, cfg: LaserLineConfig) -> None:
+        self.cfg = cfg
+        block = BLOCK_ROWS
+        while -(-height // block) > 256:  # the block index must fit the low byte
+            block *= 2
+        margin = max(5, math.ceil(0.6 * cfg.max_width_px))
+        g = min(block + 2 * margin, height)
+        self.h, self.w, self.block, self.g = height, width, block, g
+        self.full_blocks = height // block
+        self.tail = height % block != 0
+        nb = self.full_blocks + int(self.tail)
+        block_top = np.minimum(np.arange(nb) * block, height - block)
+        win_top = np.clip(block_top - margin, 0, height - g)
+
+        self.packed = np.empty((nb, width), np.uint16)
+        self.block_index = np.repeat(np.arange(nb, dtype=np.uint16)[:, None], width, axis=1)
+        words = np.arange(65536)
+        blk = np.minimum(np.arange(256), nb - 1)
+        self.lut_offset = (win_top[blk] * width).astype(np.intp)  # block -> flat offset
+        self.lut_top = win_top[blk].astype(np.float32)  # block -> window top row
+        # key = peak << 8 | background
+        peak, bg = words >> 8, words & 0xFF
+        half = (peak + bg) // 2
+        self.lut_half = half.astype(np.uint8)
+        # reject when area above half > max_width * (peak - half), or contrast too small
+        strong = (peak - bg >= cfg.min_contrast) & (peak - bg >= cfg.min_confidence * peak)
+        self.lut_area_max = np.where(strong, cfg.max_width_px * (peak - half), -1.0).astype(
+            np.float32
+        )
+        self.base = np.arange(g)[:, None] * width + np.arange(width)
+        self.index = np.empty((g, width), np.intp)
+        self.window = np.empty((g, width), np.uint8)
+        self.above = np.empty((g, width), np.uint8)
+        # one extra constant row keeps the area positive without another array operation
+        self.above_f = np.zeros((g + 1, width), np.float32)
+        self.above_f[g] = 1e-6
+        self.moments = np.zeros((2, g + 1), np.float32)
+        self.moments[0] = 1.0
+        self.moments[1, :g] = np.arange(g)
+        self.flat_size = height * width
+        self.low_byte = 0 if sys.byteorder == "little" else 1  # of each packed uint16 word
+
+    def extract(self, img: U8Image) -> LaserLine:
+        nb_full, block, w, g = self.full_blocks, self.block, self.w, self.g
+        # stage 1: the brightest block of each column, exactly
+        if self.tail:
+            block_max = img[: nb_full * block].reshape(nb_full, block, w).max(axis=1)
+        else:
+            block_max = img.reshape(nb_full, block, w).max(axis=1)
+        packed = self.packed
+        packed[:nb_full] = block_max
+        if self.tail:
+            packed[nb_full] = img[self.h - block :].max(axis=0)
+        packed *= _U16_256  # typed scalars: a Python int would cost a type resolution per call
+        packed |= self.block_index
+        word = packed.max(axis=0)
+        # stage 2: the window around it
+        blk = word.view(np.uint8)[self.low_byte :: 2]  # the low byte: the block index
+        np.add(self.base, self.lut_offset.take(blk), out=self.index)
+        win = img.reshape(self.flat_size).take(self.index, out=self.window, mode="clip")
+        key = word & _U16_HIGH
+        key |= np.maximum(win[0], win[g - 1])
+        half = self.lut_half.take(key)
+        above = np.maximum(win, half, out=self.above)
+        above -= half
+        self.above_f[:g] = above
+        m = self.moments @ self.above_f  # (2, W): area and first moment above half contrast
+        area = m[0]
+        rows = m[1]
+        rows /= area
+        rows += self.lut_top.take(blk)
+        rows[area > self.lut_area_max.take(key)] = _F32_NAN
+        cfg = self.cfg
+        return LaserLine(rows, "default", lambda: _details(key, area, cfg))
+
+
+def _details(key: NDArray[np.uint16], area: FloatArray, cfg: LaserLineConfig) -> LineDetails:
+    peak = (key >> 8).astype(np.uint8)
+    bg = (key & 0xFF).astype(np.uint8)
+    contrast = peak.astype(np.float32) - bg
+    half_height = peak.astype(np.float32) - ((peak.astype(np.int32) + bg) // 2)
+    width = np.where(half_height > 0, area / np.maximum(half_height, 1), 0).astype(np.float32)
+    status = np.full(peak.shape, ColumnStatus.LINE, np.uint8)
+    status[width > cfg.max_width_px] = ColumnStatus.TOO_WIDE
+    weak = (contrast < cfg.min_contrast) | (contrast < cfg.min_confidence * peak)
+    status[weak] = ColumnStatus.NO_PEAK
+    confidence = np.where(peak > 0, contrast / np.maximum(peak, 1), 0).astype(np.float32)
+    confidence[status != ColumnStatus.LINE] = 0.0
+    return LineDetails(
+        confidence=confidence,
+        width=width,
+        peak=peak,
+        background=bg,
+        saturated=peak >= cfg.saturation_level,
+        status=status,
+    )

@@ -1,0 +1,181 @@
+"""Synthetic laser-line frames with known truth, for tests, benchmarks and self-checks.
+
+Not the simulator's renderer (sim/render*.py draws whole scenes); this paints a line profile at
+given per-column rows, with the image conditions the extractor must survive: dim and bright
+illumination, saturation, sun glare, occlusion and sensor noise. :func:`floor_line_rows` gives
+the rows where the laser sheet of a :class:`SensorHead` meets a flat floor, so frames can also
+be rendered through the real camera model.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mas.perception.geometry import SensorHead
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class LineStyle:
+    ambient: float = 30.0  # grey level of the background
+    peak: float = 170.0  # line amplitude above the background (may exceed full scale)
+    sigma_px: float = 1.2  # Gaussian profile across the line
+    noise_std: float = 3.0  # sensor noise, grey levels
+    texture_std: float = 0.0  # smooth background texture (ground, shadows), grey levels
+    full_scale: float = 255.0
+
+
+def render_line(
+    rows: FloatArray,
+    height: int,
+    style: LineStyle,
+    rng: np.random.Generator,
+    *,
+    extra: FloatArray | None = None,
+) -> NDArray[np.uint8]:
+    """A grey frame with a Gaussian line at ``rows`` (NaN = no line in that column).
+
+    ``extra`` (float, same shape) is added before noise and clipping: glare, sky, reflections.
+    """
+    width = rows.shape[0]
+    r = np.arange(height, dtype=np.float64)[:, None]
+    centre = np.where(np.isnan(rows), -1e6, rows)[None, :]
+    img = style.ambient + style.peak * np.exp(-0.5 * ((r - centre) / style.sigma_px) ** 2)
+    if style.texture_std > 0:
+        img = img + _texture(height, width, style.texture_std, rng)
+    if extra is not None:
+        img = img + extra
+    if style.noise_std > 0:
+        img = img + rng.normal(0.0, style.noise_std, img.shape)
+    return np.clip(np.rint(img), 0, style.full_scale).astype(np.uint8)
+
+
+def glare_blob(
+    height: int, width: int, centre: tuple[float, float], radius_px: float, level: float
+) -> FloatArray:
+    """A broad bright patch (sun glint, reflection): a 2-D Gaussian of ``level`` at (col, row)."""
+    r = np.arange(height, dtype=np.float64)[:, None]
+    c = np.arange(width, dtype=np.float64)[None, :]
+    d2 = (r - centre[1]) ** 2 + (c - centre[0]) ** 2
+    out: FloatArray = level * np.exp(-0.5 * d2 / radius_px**2)
+    return out
+
+
+def sky_band(height: int, width: int, rows_px: int, level: float) -> FloatArray:
+    """A bright band at the top of the frame fading downwards (sky above the horizon)."""
+    r = np.arange(height, dtype=np.float64)[:, None]
+    band = level / (1.0 + np.exp((r - rows_px) / 3.0))
+    return np.broadcast_to(band, (height, width)).copy()
+
+
+def _texture(height: int, width: int, std: float, rng: np.random.Generator) -> FloatArray:
+    coarse = rng.normal(0.0, 1.0, (height // 16 + 2, width // 16 + 2))
+    rows = np.linspace(0, coarse.shape[0] - 1, height)
+    cols = np.linspace(0, coarse.shape[1] - 1, width)
+    r0 = np.minimum(rows.astype(int), coarse.shape[0] - 2)
+    c0 = np.minimum(cols.astype(int), coarse.shape[1] - 2)
+    fr, fc = (rows - r0)[:, None], (cols - c0)[None, :]
+    tex = (
+        coarse[r0][:, c0] * (1 - fr) * (1 - fc)
+        + coarse[r0 + 1][:, c0] * fr * (1 - fc)
+        + coarse[r0][:, c0 + 1] * (1 - fr) * fc
+        + coarse[r0 + 1][:, c0 + 1] * fr * fc
+    )
+    out: FloatArray = std * tex / max(float(tex.std()), 1e-9)
+    return out
+
+
+def terrain_rows(width: int, height: int, rng: np.random.Generator) -> FloatArray:
+    """A plausible line: a gentle curve with a step (a kerb or block) and sub-pixel phases."""
+    c = np.arange(width, dtype=np.float64)
+    rows = height * 0.6 + height * 0.06 * np.sin(c / (width / 8.0)) + rng.uniform(0, 1, width)
+    step = (c > width * 0.55) & (c < width * 0.7)
+    rows[step] -= height * 0.08
+    return rows
+
+
+def floor_line_rows(head: SensorHead, floor_z_m: float = 0.0, samples: int = 4001) -> FloatArray:
+    """Per column, the row where the laser sheet meets the plane z_b = floor_z_m (NaN if unseen)."""
+    n_b, d_b = head.laser_plane_b()
+    # the line: n_b . p = d_b and p_z = floor_z; direction = n_b x z
+    direction = np.cross(n_b, np.array([0.0, 0.0, 1.0]))
+    direction /= np.linalg.norm(direction)
+    # a point on it: solve n_x x + n_y y = d_b - n_z z with the smallest-norm (x, y)
+    a = n_b[:2]
+    p0 = np.zeros(3)
+    p0[:2] = a * (d_b - n_b[2] * floor_z_m) / float(a @ a)
+    p0[2] = floor_z_m
+    s = np.linspace(-6.0, 6.0, samples)
+    pts = p0 + s[:, None] * direction
+    cols, rows, inside = head.project(pts)
+    width = head.intrinsics.width_px
+    out = np.full(width, np.nan)
+    if np.count_nonzero(inside) < 2:
+        return out
+    c, r = cols[inside], rows[inside]
+    order = np.argsort(c)
+    c, r = c[order], r[order]
+    want = np.arange(width, dtype=np.float64)
+    ok = (want >= c[0]) & (want <= c[-1])
+    out[ok] = np.interp(want[ok], c, r)
+    return out
+
+
+@dataclass(frozen=True)
+class RenderedFrame:
+    """A frame, its true rows, and which columns should (True) or must not (False) have a row."""
+
+    name: str
+    image: NDArray[np.uint8]
+    truth: FloatArray  # the line's true row per column (NaN where there is none)
+    expect_line: NDArray[np.bool_]  # columns where a detection is expected
+
+
+def condition_frames(
+    width: int = 320, height: int = 240, seed: int = 0
+) -> dict[str, RenderedFrame]:
+    """The standard conditions used by tests and the benchmark, each with known truth."""
+    rng = np.random.default_rng(seed)
+    out: dict[str, RenderedFrame] = {}
+    base = LineStyle()
+    scale = height / 240.0
+
+    def add(
+        name: str,
+        style: LineStyle,
+        *,
+        extra: FloatArray | None = None,
+        hidden: NDArray[np.bool_] | None = None,
+    ) -> None:
+        truth = terrain_rows(width, height, rng)
+        drawn = truth.copy()
+        expect = np.ones(width, bool)
+        if hidden is not None:
+            drawn[hidden] = np.nan
+            expect &= ~hidden
+        img = render_line(drawn, height, style, rng, extra=extra)
+        out[name] = RenderedFrame(name, img, np.where(expect, truth, np.nan), expect)
+
+    add("clean", base)
+    add("dim", replace(base, peak=40.0))
+    add("bright", replace(base, ambient=150.0, peak=95.0, noise_std=4.0, texture_std=8.0))
+    add("saturated", replace(base, peak=700.0, sigma_px=1.5))
+    add("noise", replace(base, noise_std=10.0, texture_std=10.0))
+    # glare: a saturating blob hides the line in the middle third; elsewhere the line is clear
+    glare = glare_blob(height, width, (width * 0.5, height * 0.55), 14.0 * scale, 600.0)
+    glare_cols = glare.max(axis=0) > 60.0
+    add("glare", base, extra=glare, hidden=glare_cols)
+    # occlusion: an obstacle blocks the sheet over a span of columns (no line there at all)
+    occluded = np.zeros(width, bool)
+    occluded[int(width * 0.2) : int(width * 0.35)] = True
+    add("occlusion", replace(base, texture_std=6.0), hidden=occluded)
+    # no line at all: textured ground, and a sky band at the top
+    truth = np.full(width, np.nan)
+    sky = sky_band(height, width, int(20 * scale), 160.0)
+    img = render_line(truth, height, replace(base, texture_std=8.0), rng, extra=sky)
+    out["no_line"] = RenderedFrame("no_line", img, truth, np.zeros(width, bool))
+    return out
