@@ -6,6 +6,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from common.config import load_config
+from mas.camera.config import CameraConfig
+from mas.perception.laser_line import LaserLineConfig
+from mas.perception.sensor_head import SensorHeadConfig
 from vehicle import VehicleParams
 
 
@@ -23,6 +26,9 @@ class MasLinkConfig:
 class MasConfig:
     vehicle: VehicleParams = field(default_factory=VehicleParams)
     link: MasLinkConfig = field(default_factory=MasLinkConfig)
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    laser_line: LaserLineConfig = field(default_factory=LaserLineConfig)
+    sensor_head: SensorHeadConfig = field(default_factory=SensorHeadConfig)
 
 
 def load_mas_config(path: str | Path | None) -> MasConfig:

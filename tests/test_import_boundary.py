@@ -16,6 +16,8 @@ CORE_MODULES = [
     "rcs.input.script",
     "mas.perception.laser_line",
     "mas.perception.synthetic",
+    "mas.perception.sensor_head",
+    "mas.perception.triangulation",
 ]
 FORBIDDEN = ["asyncio", "socket", "serial", "cv2", "evdev", "selectors"]
 

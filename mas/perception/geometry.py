@@ -72,7 +72,7 @@ class CameraIntrinsics:
         return xd, yd
 
     def undistort(
-        self, xd: FloatArray, yd: FloatArray, iterations: int = 8
+        self, xd: FloatArray, yd: FloatArray, iterations: int = 20
     ) -> tuple[FloatArray, FloatArray]:
         """Invert distort() by fixed-point iteration (OpenCV's undistortPoints method)."""
         if not any(self.distortion):

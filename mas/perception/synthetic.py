@@ -111,17 +111,19 @@ def floor_line_rows(head: SensorHead, floor_z_m: float = 0.0, samples: int = 400
     p0[2] = floor_z_m
     s = np.linspace(-6.0, 6.0, samples)
     pts = p0 + s[:, None] * direction
-    cols, rows, inside = head.project(pts)
-    width = head.intrinsics.width_px
+    cols, rows, _inside = head.project(pts)
+    front = head.to_camera(pts)[:, 0] > 1e-3
+    width, height = head.intrinsics.width_px, head.intrinsics.height_px
     out = np.full(width, np.nan)
-    if np.count_nonzero(inside) < 2:
+    if np.count_nonzero(front) < 2:
         return out
-    c, r = cols[inside], rows[inside]
+    c, r = cols[front], rows[front]
     order = np.argsort(c)
     c, r = c[order], r[order]
     want = np.arange(width, dtype=np.float64)
     ok = (want >= c[0]) & (want <= c[-1])
     out[ok] = np.interp(want[ok], c, r)
+    out[(out < -0.5) | (out > height - 0.5)] = np.nan
     return out
 
 
