@@ -7,7 +7,10 @@ from collections.abc import Sequence
 
 from common.cli import dispatch
 
-COMMANDS: dict[str, tuple[str, str]] = {}
+COMMANDS: dict[str, tuple[str, str]] = {
+    "laser-line": ("mas.commands.laser_line", "find the laser line in one image (rows, overlay)"),
+    "calibrate": ("mas.commands.calibrate", "calibrate the camera and laser from images"),
+}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -31,7 +31,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import IntEnum
 from functools import cached_property
-from typing import Literal
+from typing import Literal, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -40,9 +40,8 @@ FloatArray = NDArray[np.float32]
 BoolArray = NDArray[np.bool_]
 U8Image = NDArray[np.uint8]
 
-_U16_256 = np.uint16(256)
-_U16_HIGH = np.uint16(0xFF00)
 _F32_NAN = np.float32(np.nan)
+_max_reduce = np.maximum.reduce
 BLOCK_ROWS = 8  # rows per block of the coarse peak search; more rows = smaller LUT, wider window
 
 
@@ -157,16 +156,16 @@ class LaserLineExtractor:
 
     def __init__(self, config: LaserLineConfig | None = None) -> None:
         self.config = config or LaserLineConfig()
-        self._plans: dict[tuple[int, int], _PeakPlan] = {}
+        self._plans: dict[tuple[int, ...], _PeakPlan] = {}
 
     def __call__(self, image: U8Image) -> LaserLine:
         img = _check_image(image)
         if self.config.method == "paper":
             return _paper_line(img, self.config)
-        shape = (int(img.shape[0]), int(img.shape[1]))
-        plan = self._plans.get(shape)
+        plan = self._plans.get(img.shape)
         if plan is None:
-            plan = self._plans[shape] = _PeakPlan(shape[0], shape[1], self.config)
+            plan = _PeakPlan(int(img.shape[0]), int(img.shape[1]), self.config)
+            self._plans[(plan.h, plan.w)] = plan
         return plan.extract(img)
 
 
@@ -221,11 +220,13 @@ def _paper_line(img: U8Image, cfg: LaserLineConfig) -> LaserLine:
 class _PeakPlan:
     """Lookup tables and buffers for one frame shape (default method).
 
-    Stage 1 finds each column's brightest block exactly: block maxima are packed as
-    (value << 8 | block) in uint16 so one max-reduce yields value and block together (numpy's
-    argmax over axis 0 costs ~14x a max). Stage 2 gathers a (G, W) window: the block plus
-    ``margin`` rows either side. Per-column quantities come from 65536-entry tables indexed by
-    the packed words, which replaces a dozen small array operations by one gather each.
+    Stage 1 finds each column's brightest block exactly: block maxima are written into the
+    high bytes of uint16 words whose low bytes hold the block index, so one max-reduce yields
+    value and block together (numpy's argmax over axis 0 costs ~14x a max). Equal maxima
+    resolve to the LAST block, so a saturated plateau can only extend upwards out of it: the
+    window reaches ``above`` rows up (the widest plateau plus background) and ``below`` rows
+    down. Stage 2 gathers that (G, W) window. Per-column quantities come from tables indexed
+    by the packed words, replacing a dozen small array operations by one lookup each.
     """
 
     def __init__(self, height: int, width: int, cfg: LaserLineConfig) -> None:
@@ -233,26 +234,31 @@ class _PeakPlan:
         block = BLOCK_ROWS
         while -(-height // block) > 256:  # the block index must fit the low byte
             block *= 2
-        margin = max(5, math.ceil(0.6 * cfg.max_width_px))
-        g = min(block + 2 * margin, height)
+        below = 4
+        above = max(5, math.ceil(0.75 * cfg.max_width_px) + 1)
+        g = min(block + above + below, height)
         self.h, self.w, self.block, self.g = height, width, block, g
         self.full_blocks = height // block
         self.tail = height % block != 0
         nb = self.full_blocks + int(self.tail)
         block_top = np.minimum(np.arange(nb) * block, height - block)
-        win_top = np.clip(block_top - margin, 0, height - g)
+        win_top = np.clip(block_top - above, 0, height - g)
 
+        little = sys.byteorder == "little"
         self.packed = np.empty((nb, width), np.uint16)
-        self.block_index = np.repeat(np.arange(nb, dtype=np.uint16)[:, None], width, axis=1)
-        words = np.arange(65536)
+        self.packed_bytes = self.packed.view(np.uint8).reshape(nb, width, 2)
+        self.packed_bytes[:, :, 0 if little else 1] = np.arange(nb, dtype=np.uint8)[:, None]
+        self.packed_high = self.packed_bytes[:, :, 1 if little else 0]  # the value byte
+        self.low_byte = 0 if little else 1  # of each packed word
         blk = np.minimum(np.arange(256), nb - 1)
         self.lut_offset = (win_top[blk] * width).astype(np.intp)  # block -> flat offset
         self.lut_top = win_top[blk].astype(np.float32)  # block -> window top row
         # key = peak << 8 | background
+        words = np.arange(65536)
         peak, bg = words >> 8, words & 0xFF
         half = (peak + bg) // 2
         self.lut_half = half.astype(np.uint8)
-        # reject when area above half > max_width * (peak - half), or contrast too small
+        # reject when area above half > max_width * (peak - half), or the peak is too weak
         strong = (peak - bg >= cfg.min_contrast) & (peak - bg >= cfg.min_confidence * peak)
         self.lut_area_max = np.where(strong, cfg.max_width_px * (peak - half), -1.0).astype(
             np.float32
@@ -260,40 +266,41 @@ class _PeakPlan:
         self.base = np.arange(g)[:, None] * width + np.arange(width)
         self.index = np.empty((g, width), np.intp)
         self.window = np.empty((g, width), np.uint8)
+        self.window_first, self.window_last = self.window[0], self.window[g - 1]
+        self.background = np.empty(width, np.uint8)
         self.above = np.empty((g, width), np.uint8)
         # one extra constant row keeps the area positive without another array operation
         self.above_f = np.zeros((g + 1, width), np.float32)
         self.above_f[g] = 1e-6
+        self.above_rows = self.above_f[:g]
         self.moments = np.zeros((2, g + 1), np.float32)
         self.moments[0] = 1.0
         self.moments[1, :g] = np.arange(g)
-        self.flat_size = height * width
-        self.low_byte = 0 if sys.byteorder == "little" else 1  # of each packed uint16 word
+        self.word = np.empty(width, np.uint16)  # reused: only fresh arrays leave extract()
+        self.word_low = self.word.view(np.uint8)[self.low_byte :: 2]  # the block indices
+        self.blocks_shape = (self.full_blocks, block, width)
 
     def extract(self, img: U8Image) -> LaserLine:
-        nb_full, block, w, g = self.full_blocks, self.block, self.w, self.g
+        # Every numpy call costs ~1 us of dispatch here, as much as the arithmetic on 320
+        # columns, so the steps below are written to need as few calls as possible.
         # stage 1: the brightest block of each column, exactly
+        nb_full = self.full_blocks
         if self.tail:
-            block_max = img[: nb_full * block].reshape(nb_full, block, w).max(axis=1)
+            self.packed_high[:nb_full] = _max_reduce(
+                img[: nb_full * self.block].reshape(self.blocks_shape), 1
+            )
+            self.packed_high[nb_full] = _max_reduce(img[self.h - self.block :], 0)
         else:
-            block_max = img.reshape(nb_full, block, w).max(axis=1)
-        packed = self.packed
-        packed[:nb_full] = block_max
-        if self.tail:
-            packed[nb_full] = img[self.h - block :].max(axis=0)
-        packed *= _U16_256  # typed scalars: a Python int would cost a type resolution per call
-        packed |= self.block_index
-        word = packed.max(axis=0)
-        # stage 2: the window around it
-        blk = word.view(np.uint8)[self.low_byte :: 2]  # the low byte: the block index
+            self.packed_high[...] = _max_reduce(img.reshape(self.blocks_shape), 1)
+        word = _max_reduce(self.packed, 0, out=self.word)  # peak << 8 | block
+        # stage 2: the window around it, thresholded at half contrast
+        blk = self.word_low
         np.add(self.base, self.lut_offset.take(blk), out=self.index)
-        win = img.reshape(self.flat_size).take(self.index, out=self.window, mode="clip")
-        key = word & _U16_HIGH
-        key |= np.maximum(win[0], win[g - 1])
+        win = img.ravel().take(self.index, None, self.window, "clip")
+        key = cast(NDArray[np.uint16], word - blk)  # peak << 8 ...
+        key += np.maximum(self.window_first, self.window_last, out=self.background)  # | bg
         half = self.lut_half.take(key)
-        above = np.maximum(win, half, out=self.above)
-        above -= half
-        self.above_f[:g] = above
+        np.subtract(np.maximum(win, half, out=self.above), half, out=self.above_rows)
         m = self.moments @ self.above_f  # (2, W): area and first moment above half contrast
         area = m[0]
         rows = m[1]
