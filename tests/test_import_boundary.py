@@ -18,6 +18,8 @@ CORE_MODULES = [
     "mas.perception.synthetic",
     "mas.perception.sensor_head",
     "mas.perception.triangulation",
+    "mas.perception.calibration",
+    "mas.calibrate.toml_writer",
 ]
 FORBIDDEN = ["asyncio", "socket", "serial", "cv2", "evdev", "selectors"]
 

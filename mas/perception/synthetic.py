@@ -14,7 +14,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from mas.perception.geometry import SensorHead
+from mas.perception.geometry import CameraIntrinsics, SensorHead
 
 FloatArray = NDArray[np.float64]
 
@@ -180,4 +180,98 @@ def condition_frames(
     sky = sky_band(height, width, int(20 * scale), 160.0)
     img = render_line(truth, height, replace(base, texture_std=8.0), rng, extra=sky)
     out["no_line"] = RenderedFrame("no_line", img, truth, np.zeros(width, bool))
+    return out
+
+
+@dataclass(frozen=True)
+class Checkerboard:
+    """A printed board: ``squares`` (cols, rows) of ``square_m``; OpenCV sees the inner corners."""
+
+    squares: tuple[int, int] = (10, 7)
+    square_m: float = 0.025
+    border_m: float = 0.02  # white margin around the squares (OpenCV needs a quiet zone)
+
+    @property
+    def inner_corners(self) -> tuple[int, int]:
+        return (self.squares[0] - 1, self.squares[1] - 1)
+
+
+class CheckerboardRenderer:
+    """Renders a :class:`Checkerboard` through a camera model, with distortion.
+
+    Board point (x, y, 0) is at ``r_cv @ p + t_cv_m`` in OpenCV's camera frame (x right, y
+    down, z forward). Rays through sub-pixel samples are undistorted with the model (once per
+    renderer), intersected with the board plane and shaded, so corners land where
+    cv2.projectPoints puts them.
+    """
+
+    def __init__(self, intrinsics: CameraIntrinsics, supersample: int = 3) -> None:
+        k = intrinsics
+        self.intrinsics, self.s = k, supersample
+        offs = (np.arange(supersample) + 0.5) / supersample - 0.5
+        cols = (np.arange(k.width_px)[:, None] + offs[None, :]).ravel()
+        rows = (np.arange(k.height_px)[:, None] + offs[None, :]).ravel()
+        cc, rr = np.meshgrid(cols, rows)
+        x, y = k.undistort((cc - k.cx_px) / k.fx_px, (rr - k.cy_px) / k.fy_px, iterations=30)
+        self.rays = np.stack([x, y, np.ones_like(x)], axis=-1)
+
+    def render(
+        self,
+        board: Checkerboard,
+        r_cv: FloatArray,
+        t_cv_m: FloatArray,
+        rng: np.random.Generator,
+        noise_std: float = 2.0,
+    ) -> NDArray[np.uint8]:
+        n = r_cv[:, 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            depth = float(n @ t_cv_m) / (self.rays @ n)
+        local = (self.rays * depth[..., None] - t_cv_m) @ r_cv  # board coordinates
+        u, v = local[..., 0], local[..., 1]
+        sq, b = board.square_m, board.border_m
+        nx, ny = board.squares
+        on_squares = (u >= 0) & (u < nx * sq) & (v >= 0) & (v < ny * sq)
+        on_board = (u >= -b) & (u < nx * sq + b) & (v >= -b) & (v < ny * sq + b) & (depth > 0)
+        dark = on_squares & ((np.floor(u / sq) + np.floor(v / sq)) % 2 == 0)
+        shade = np.where(on_board, np.where(dark, 25.0, 225.0), 110.0)
+        k, s = self.intrinsics, self.s
+        img: FloatArray = shade.reshape(k.height_px, s, k.width_px, s).mean(axis=(1, 3))
+        if noise_std > 0:
+            img = img + rng.normal(0.0, noise_std, img.shape)
+        out: NDArray[np.uint8] = np.clip(np.rint(img), 0, 255).astype(np.uint8)
+        return out
+
+
+def board_object_points(board: Checkerboard) -> FloatArray:
+    """Inner-corner positions on the board (x along the columns), OpenCV's corner order."""
+    cx, cy = board.inner_corners
+    grid = np.stack(np.meshgrid(np.arange(1, cx + 1), np.arange(1, cy + 1)), -1).reshape(-1, 2)
+    out = np.zeros((grid.shape[0], 3))
+    out[:, :2] = grid * board.square_m
+    return out
+
+
+def board_poses(
+    count: int, rng: np.random.Generator, board: Checkerboard
+) -> list[tuple[FloatArray, FloatArray]]:
+    """Varied board poses filling much of a 60-degree view (tilts up to ~30 deg, 0.3-0.5 m)."""
+    poses = []
+    size = np.array([board.squares[0] * board.square_m, board.squares[1] * board.square_m, 0.0])
+    for _ in range(count):
+        ax, ay, az = rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5), rng.uniform(-0.3, 0.3)
+        r = _rot_xyz(ax, ay, az)
+        centre = np.array(
+            [rng.uniform(-0.05, 0.05), rng.uniform(-0.04, 0.04), rng.uniform(0.3, 0.5)]
+        )
+        t = centre - r @ (size / 2)
+        poses.append((r, t))
+    return poses
+
+
+def _rot_xyz(ax: float, ay: float, az: float) -> FloatArray:
+    cx, sx, cy, sy, cz, sz = np.cos(ax), np.sin(ax), np.cos(ay), np.sin(ay), np.cos(az), np.sin(az)
+    rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
+    ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
+    rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
+    out: FloatArray = rz @ ry @ rx
     return out
