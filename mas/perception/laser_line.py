@@ -30,7 +30,6 @@ import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import IntEnum
-from functools import cached_property
 from typing import Literal, cast
 
 import numpy as np
@@ -101,21 +100,33 @@ class LineDetails:
     status: NDArray[np.uint8]  # ColumnStatus per column
 
 
-@dataclass(frozen=True, eq=False)
 class LaserLine:
-    """A detection: ``rows[c]`` is the sub-pixel row of the line in column c, NaN for none."""
+    """A detection: ``rows[c]`` is the sub-pixel row of the line in column c, NaN for none.
 
-    rows: FloatArray
-    method: str
-    _details: Callable[[], LineDetails] = field(repr=False)
+    ``rows`` is float32; treat it as read-only. The per-column diagnostics (``details``,
+    ``confidence``, ``width``, ``saturated``, ``status``) are computed on first access.
+    """
+
+    __slots__ = ("_cached", "_make", "method", "rows")
+
+    def __init__(self, rows: FloatArray, method: str, details: Callable[[], LineDetails]) -> None:
+        self.rows = rows
+        self.method = method
+        self._make = details
+        self._cached: LineDetails | None = None
+
+    def __repr__(self) -> str:
+        return f"LaserLine(method={self.method!r}, columns={self.columns}, valid={int(self.valid.sum())})"
 
     @property
     def columns(self) -> int:
         return int(self.rows.shape[0])
 
-    @cached_property
+    @property
     def details(self) -> LineDetails:
-        return self._details()
+        if self._cached is None:
+            self._cached = self._make()
+        return self._cached
 
     @property
     def valid(self) -> BoolArray:
@@ -295,12 +306,12 @@ class _PeakPlan:
         word = _max_reduce(self.packed, 0, out=self.word)  # peak << 8 | block
         # stage 2: the window around it, thresholded at half contrast
         blk = self.word_low
-        np.add(self.base, self.lut_offset.take(blk), out=self.index)
+        np.add(self.base, self.lut_offset.take(blk), self.index)
         win = img.ravel().take(self.index, None, self.window, "clip")
         key = cast(NDArray[np.uint16], word - blk)  # peak << 8 ...
         key += np.maximum(self.window_first, self.window_last, out=self.background)  # | bg
         half = self.lut_half.take(key)
-        np.subtract(np.maximum(win, half, out=self.above), half, out=self.above_rows)
+        np.subtract(np.maximum(win, half, out=self.above), half, self.above_rows)
         m = self.moments @ self.above_f  # (2, W): area and first moment above half contrast
         area = m[0]
         rows = m[1]

@@ -127,6 +127,23 @@ def floor_line_rows(head: SensorHead, floor_z_m: float = 0.0, samples: int = 400
     return out
 
 
+def board_line_rows(head: SensorHead, distance_m: float) -> FloatArray:
+    """Per column, the row of the laser line on a board perpendicular to the optical axis at
+    x_c = distance_m (NaN where the line is not in the image)."""
+    n = np.asarray(head.laser.normal, dtype=np.float64)
+    y = np.linspace(-2.0, 2.0, 4001) * distance_m
+    z = (head.laser.offset_m - n[0] * distance_m - n[1] * y) / n[2]
+    p_c = np.stack([np.full_like(y, distance_m), y, z], axis=1)
+    p_b = p_c @ head.extrinsics.r().T + head.extrinsics.t()
+    cols, rows, inside = head.project(p_b)
+    order = np.argsort(cols[inside])
+    c = np.arange(head.intrinsics.width_px, dtype=np.float64)
+    out: FloatArray = np.interp(
+        c, cols[inside][order], rows[inside][order], left=np.nan, right=np.nan
+    )
+    return out
+
+
 @dataclass(frozen=True)
 class RenderedFrame:
     """A frame, its true rows, and which columns should (True) or must not (False) have a row."""

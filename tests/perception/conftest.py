@@ -16,6 +16,7 @@ from mas.perception.synthetic import (
     Checkerboard,
     CheckerboardRenderer,
     LineStyle,
+    board_line_rows,
     board_poses,
     floor_line_rows,
     render_line,
@@ -57,22 +58,6 @@ def true_head() -> SensorHead:
     """The default mount and laser, seen through the distorted true lens."""
     base = default_sensor_head()
     return SensorHead(TRUE_LENS, base.extrinsics, base.laser)
-
-
-def board_line_rows(head: SensorHead, distance_m: float) -> np.ndarray:
-    """Per column, the row of the laser line on a board at x_c = distance_m."""
-    n = np.asarray(head.laser.normal)
-    y = np.linspace(-2.0, 2.0, 4001) * distance_m
-    z = (head.laser.offset_m - n[0] * distance_m - n[1] * y) / n[2]
-    p_c = np.stack([np.full_like(y, distance_m), y, z], axis=1)
-    p_b = p_c @ head.extrinsics.r().T + head.extrinsics.t()
-    cols, rows, inside = head.project(p_b)
-    order = np.argsort(cols[inside])
-    c = np.arange(head.intrinsics.width_px, dtype=float)
-    rows_out: np.ndarray = np.interp(
-        c, cols[inside][order], rows[inside][order], left=np.nan, right=np.nan
-    )
-    return rows_out
 
 
 def write_line_images(directory: Path, rows_list: list[np.ndarray], seed: int) -> list[Path]:
