@@ -43,6 +43,15 @@ class CameraOpenError(CameraError):
     """The device or file could not be opened or configured."""
 
 
+class CameraStalled(CameraError):  # noqa: N818 (the name the MAS and the brief use)
+    """Raised by :meth:`FrameSource.fresh` when there is no fresh frame (any state but
+    STREAMING); ``state`` says which. The MAS treats the terrain as unknown."""
+
+    def __init__(self, message: str, state: CameraState) -> None:
+        super().__init__(message)
+        self.state = state
+
+
 class CameraState(Enum):
     STARTING = "starting"  # started, first frame not yet due
     STREAMING = "streaming"  # a fresh frame is available
@@ -188,6 +197,18 @@ class FrameSource(ABC):
         """The newest frame, or None before the first. Never blocks on the device."""
         with self._lock:
             return self._latest
+
+    def fresh(self, now: float | None = None) -> Frame:
+        """The newest frame if the source is STREAMING, else raise :class:`CameraStalled`."""
+        health = self.health(now)
+        frame = self.latest()
+        if health.state is not CameraState.STREAMING or frame is None:
+            age = (
+                "no frame yet" if health.age_s is None else f"newest frame {health.age_s:.2f} s old"
+            )
+            detail = f": {health.last_error}" if health.last_error else ""
+            raise CameraStalled(f"{self.name}: {health.state.value} ({age}){detail}", health.state)
+        return frame
 
     def wait_for(self, after_seq: int, timeout_s: float) -> Frame | None:
         """Block (up to ``timeout_s``) for a frame newer than ``after_seq``; for tools and tests."""

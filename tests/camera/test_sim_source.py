@@ -7,7 +7,7 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
-from mas.camera import CameraConfig, CameraError, CameraState, open_camera
+from mas.camera import CameraConfig, CameraError, CameraStalled, CameraState, open_camera
 from mas.camera.sim import SimSource
 
 WAIT_S = 5.0  # generous: tests wait for conditions, they never assert on timing
@@ -177,3 +177,17 @@ def test_registry_builds_the_sim_backend():
     assert isinstance(cam, SimSource) and cam.stall_timeout_s == 0.4 and cam.period_s == 0.02
     with pytest.raises(CameraError, match="renderer"):
         open_camera(cfg)
+
+
+def test_fresh_raises_camera_stalled_when_not_streaming():
+    """fresh() returns the newest frame while streaming and raises CameraStalled otherwise."""
+    render = Counter()
+    cam = SimSource(render, stall_timeout_s=0.2, first_frame_timeout_s=1.0)
+    cam.step(0.0)
+    assert cam.fresh(0.1).seq == 1
+    with pytest.raises(CameraStalled, match="stalled") as e:
+        cam.fresh(0.5)
+    assert e.value.state is CameraState.STALLED
+    idle = SimSource(render)
+    with pytest.raises(CameraStalled, match="no frame yet"):
+        idle.fresh()
