@@ -245,8 +245,8 @@ class _PeakPlan:
         block = BLOCK_ROWS
         while -(-height // block) > 256:  # the block index must fit the low byte
             block *= 2
-        below = 4
-        above = max(5, math.ceil(0.75 * cfg.max_width_px) + 1)
+        below = 3
+        above = max(5, math.ceil(0.5 * cfg.max_width_px) + 1)
         g = min(block + above + below, height)
         self.h, self.w, self.block, self.g = height, width, block, g
         self.full_blocks = height // block
