@@ -11,12 +11,14 @@ Two methods, chosen by ``[laser_line] method``:
 
 ``default``
     Per column: the brightest 8-row block (exact, via a packed value/block max), a window of
-    that block plus a margin on either side, the local background (the darker of the window's
-    two end rows, a 2-row subsample next to the line), and the centroid of the intensity above
-    half the peak's contrast. The centroid is unbiased for any symmetric profile, so a saturated
-    plateau of laser width gives its centre without a special case. A column has NO row when
-    its peak stands less than ``min_contrast`` above the background (no line, occlusion, noise)
-    or its equivalent width exceeds ``max_width_px`` (glare, sky, reflections, wide plateaus).
+    that block plus a margin on either side, the local background (the BRIGHTER of the
+    window's two end rows, a 2-row subsample next to the line: a laser peak must stand out on
+    both sides, which a smooth glare hump or a sky edge does not), and the centroid of the
+    intensity above half the peak's contrast. The centroid is unbiased for any symmetric
+    profile, so a saturated plateau of laser width gives its centre without a special case. A
+    column has NO row when its peak stands less than ``min_contrast`` (or ``min_confidence``
+    of the peak) above the background (no line, occlusion, noise, faint glare) or its
+    equivalent width exceeds ``max_width_px`` (glare, sky, reflections, wide plateaus).
 
 Rows count pixel centres from the top: 12.0 is the centre of the 13th row. Columns without a
 line are NaN. Everything is vectorised: no Python loop over columns, and only small windows
@@ -242,7 +244,7 @@ class _PeakPlan:
 
     def __init__(self, height: int, width: int, cfg: LaserLineConfig) -> None:
         self.cfg = cfg
-        block = BLOCK_ROWS
+        block = min(BLOCK_ROWS, height)
         while -(-height // block) > 256:  # the block index must fit the low byte
             block *= 2
         below = 3

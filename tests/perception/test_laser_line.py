@@ -154,6 +154,18 @@ def test_any_frame_size_and_position(height, width, frac):
     np.testing.assert_allclose(line.rows, truth, atol=0.1)
 
 
+@pytest.mark.parametrize("height", [3, 4, 5, 7, 8, 9, 11])
+def test_very_short_frames(height):
+    """Frames shorter than a block or the window still locate a line in the middle row."""
+    img = np.full((height, 6), 10, np.uint8)
+    mid = height // 2
+    img[mid] = 200
+    if height >= 5:
+        img[mid - 1] = img[mid + 1] = 100
+    line = LaserLineExtractor()(img)
+    np.testing.assert_allclose(line.rows, float(mid), atol=1e-4)
+
+
 def test_results_survive_the_next_frame():
     """A detection keeps its values after the extractor processes another frame."""
     ex = LaserLineExtractor()
