@@ -15,7 +15,7 @@ import tomllib
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
+_BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
 _HEADER = re.compile(r"^\s*\[(?!\[)\s*(?P<name>[^\]#]+?)\s*\]\s*(#.*)?$")
 _ARRAY_HEADER = re.compile(r"^\s*\[\[\s*(?P<name>[^\]#]+?)\s*\]\]\s*(#.*)?$")
 
@@ -30,7 +30,7 @@ def _basic_string(text: str) -> str:
 
 
 def format_key(key: str) -> str:
-    return key if _BARE_KEY.match(key) else _basic_string(key)
+    return key if _BARE_KEY.fullmatch(key) else _basic_string(key)
 
 
 def format_value(value: Any) -> str:

@@ -18,6 +18,7 @@ grab stamped with the simulated ``now``, and the same state logic evaluated at t
 
 from __future__ import annotations
 
+import contextlib
 import threading
 import time
 from abc import ABC, abstractmethod
@@ -279,10 +280,11 @@ class FrameSource(ABC):
             grey = to_grey(raw, self.channel)
         except Exception as e:  # any backend failure ends capture; never restart by ourselves
             message = f"{type(e).__name__}: {e}"
-            log.error("camera.failed", camera=self.name, error=message)
-            with self._lock:
+            with self._lock:  # the state first: a failing log sink must not hide the fault
                 self._error = message
                 self._lock.notify_all()
+            with contextlib.suppress(Exception):
+                log.error("camera.failed", camera=self.name, error=message)
             return False
         t = clock()
         with self._lock:

@@ -6,6 +6,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+import structlog
 
 from mas.perception.geometry import (
     CameraIntrinsics,
@@ -21,6 +22,14 @@ from mas.perception.synthetic import (
     floor_line_rows,
     render_line,
 )
+
+
+@pytest.fixture(autouse=True)
+def _default_logging():
+    """CLI commands configure structlog onto pytest's captured stream; undo it afterwards."""
+    yield
+    structlog.reset_defaults()
+
 
 TRUE_LENS = CameraIntrinsics(
     width_px=320,
