@@ -6,8 +6,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from common.config import load_config
+from mas.camera.config import CameraConfig
 from mas.inclinometer.config import InclinometerConfig
 from mas.motors.config import MotorsConfig
+from mas.perception.laser_line import LaserLineConfig
+from mas.perception.sensor_head import SensorHeadConfig
 from mas.terrain.config import TerrainConfig
 from mas.terrain.mapping import check_fits
 from vehicle import VehicleParams
@@ -38,6 +41,9 @@ class MasConfig:
     motors: MotorsConfig = field(default_factory=MotorsConfig)
     inclinometer: InclinometerConfig = field(default_factory=InclinometerConfig)
     terrain: TerrainConfig = field(default_factory=TerrainConfig)
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    laser_line: LaserLineConfig = field(default_factory=LaserLineConfig)
+    sensor_head: SensorHeadConfig = field(default_factory=SensorHeadConfig)
 
     def __post_init__(self) -> None:
         check_fits(self.vehicle, self.terrain)  # the corridor must fit the terrain window

@@ -67,6 +67,12 @@ CORE_MODULES = [
     "mas.terrain.resting",
     "mas.terrain.grid",
     "mas.terrain.mapping",
+    "mas.perception.laser_line",
+    "mas.perception.synthetic",
+    "mas.perception.sensor_head",
+    "mas.perception.triangulation",
+    "mas.perception.calibration",
+    "mas.calibrate.toml_writer",
 ]
 FORBIDDEN = ["asyncio", "socket", "serial", "cv2", "evdev", "selectors"]
 
