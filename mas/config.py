@@ -35,9 +35,36 @@ class MasLinkConfig:
 
 
 @dataclass(frozen=True)
+class WatchdogConfig:
+    """The MAS's own stops (DESIGN.md §5)."""
+
+    command_timeout_s: float = field(
+        default=0.25,
+        metadata={
+            "gt": 0.02,
+            "le": 5.0,
+            "help": "no valid command for this long: controlled stop, latched",
+        },
+    )
+    stop_margin_g: float = field(
+        default=0.05,
+        metadata={
+            "ge": 0.0,
+            "le": 1.0,
+            "help": "margin kept from the pitch bound while braking, in g",
+        },
+    )
+    motor_period_s: float = field(
+        default=0.02,
+        metadata={"gt": 0.001, "le": 0.5, "help": "how often the motor command is refreshed"},
+    )
+
+
+@dataclass(frozen=True)
 class MasConfig:
     vehicle: VehicleParams = field(default_factory=VehicleParams)
     link: MasLinkConfig = field(default_factory=MasLinkConfig)
+    watchdog: WatchdogConfig = field(default_factory=WatchdogConfig)
     motors: MotorsConfig = field(default_factory=MotorsConfig)
     inclinometer: InclinometerConfig = field(default_factory=InclinometerConfig)
     terrain: TerrainConfig = field(default_factory=TerrainConfig)
