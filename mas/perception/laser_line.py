@@ -32,7 +32,7 @@ import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import IntEnum
-from typing import Literal, cast
+from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -170,15 +170,26 @@ class LaserLineExtractor:
     def __init__(self, config: LaserLineConfig | None = None) -> None:
         self.config = config or LaserLineConfig()
         self._plans: dict[tuple[int, ...], _PeakPlan] = {}
+        self._last: _PeakPlan | None = None
 
     def __call__(self, image: U8Image) -> LaserLine:
+        plan = self._last
+        if (
+            plan is not None
+            and type(image) is np.ndarray
+            and image.shape == plan.shape
+            and image.dtype == np.uint8
+            and image.flags.c_contiguous
+        ):
+            return plan.extract(image)  # the steady state: same camera, same frame size
         img = _check_image(image)
         if self.config.method == "paper":
             return _paper_line(img, self.config)
         plan = self._plans.get(img.shape)
         if plan is None:
             plan = _PeakPlan(int(img.shape[0]), int(img.shape[1]), self.config)
-            self._plans[(plan.h, plan.w)] = plan
+            self._plans[plan.shape] = plan
+        self._last = plan
         return plan.extract(img)
 
 
@@ -251,6 +262,7 @@ class _PeakPlan:
         above = max(5, math.ceil(0.5 * cfg.max_width_px) + 1)
         g = min(block + above + below, height)
         self.h, self.w, self.block, self.g = height, width, block, g
+        self.shape = (height, width)
         self.full_blocks = height // block
         self.tail = height % block != 0
         nb = self.full_blocks + int(self.tail)
@@ -292,36 +304,63 @@ class _PeakPlan:
         self.word = np.empty(width, np.uint16)  # reused: only fresh arrays leave extract()
         self.word_low = self.word.view(np.uint8)[self.low_byte :: 2]  # the block indices
         self.blocks_shape = (self.full_blocks, block, width)
+        self.hot = (
+            self.packed, self.word, self.word_low, self.base, self.lut_offset, self.index,
+            self.window, self.window_first, self.window_last, self.background, self.lut_half,
+            self.above, self.above_rows, self.moments, self.above_f, self.lut_top,
+            self.lut_area_max, cfg,
+        )  # fmt: skip
 
     def extract(self, img: U8Image) -> LaserLine:
         # Every numpy call costs ~1 us of dispatch here, as much as the arithmetic on 320
-        # columns, so the steps below are written to need as few calls as possible.
-        # stage 1: the brightest block of each column, exactly
-        nb_full = self.full_blocks
+        # columns, so the steps below need as few calls (and attribute lookups) as possible.
         if self.tail:
-            self.packed_high[:nb_full] = _max_reduce(
-                img[: nb_full * self.block].reshape(self.blocks_shape), 1
-            )
-            self.packed_high[nb_full] = _max_reduce(img[self.h - self.block :], 0)
+            self._block_maxima_with_tail(img)
         else:
             self.packed_high[...] = _max_reduce(img.reshape(self.blocks_shape), 1)
-        word = _max_reduce(self.packed, 0, out=self.word)  # peak << 8 | block
+        (
+            packed,
+            word,
+            blk,
+            base,
+            lut_offset,
+            index,
+            window,
+            first,
+            last,
+            background,
+            lut_half,
+            above,
+            above_rows,
+            moments,
+            above_f,
+            lut_top,
+            lut_area_max,
+            cfg,
+        ) = self.hot
+        # stage 1: peak << 8 | block, the brightest block of each column
+        _max_reduce(packed, 0, out=word)
         # stage 2: the window around it, thresholded at half contrast
-        blk = self.word_low
-        np.add(self.base, self.lut_offset.take(blk), self.index)
-        win = img.ravel().take(self.index, None, self.window, "clip")
-        key = cast(NDArray[np.uint16], word - blk)  # peak << 8 ...
-        key += np.maximum(self.window_first, self.window_last, out=self.background)  # | bg
-        half = self.lut_half.take(key)
-        np.subtract(np.maximum(win, half, out=self.above), half, self.above_rows)
-        m = self.moments @ self.above_f  # (2, W): area and first moment above half contrast
+        np.add(base, lut_offset.take(blk), index)
+        win = img.ravel().take(index, None, window, "clip")
+        key: NDArray[np.uint16] = word - blk  # peak << 8 ...
+        key += np.maximum(first, last, out=background)  # ... | background
+        half = lut_half.take(key)
+        np.subtract(np.maximum(win, half, out=above), half, above_rows)
+        m = moments @ above_f  # (2, W): area and first moment above half contrast
         area = m[0]
         rows = m[1]
         rows /= area
-        rows += self.lut_top.take(blk)
-        rows[area > self.lut_area_max.take(key)] = _F32_NAN
-        cfg = self.cfg
+        rows += lut_top.take(blk)
+        rows[area > lut_area_max.take(key)] = _F32_NAN
         return LaserLine(rows, "default", lambda: _details(key, area, cfg))
+
+    def _block_maxima_with_tail(self, img: U8Image) -> None:
+        nb_full = self.full_blocks
+        self.packed_high[:nb_full] = _max_reduce(
+            img[: nb_full * self.block].reshape(self.blocks_shape), 1
+        )
+        self.packed_high[nb_full] = _max_reduce(img[self.h - self.block :], 0)
 
 
 def _details(key: NDArray[np.uint16], area: FloatArray, cfg: LaserLineConfig) -> LineDetails:
