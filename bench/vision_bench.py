@@ -73,7 +73,7 @@ def timing(width: int, height: int, samples: int = 300) -> dict[str, float]:
         return img.max(axis=0)
 
     f, e = _interleaved_us(floor, lambda: extract(img), samples)
-    _, p = _interleaved_us(floor, lambda: paper(img), samples // 10)
+    _, p = _interleaved_us(floor, lambda: paper(img), max(1, samples // 10))
     return {
         "extract_us": round(e["median"], 2),
         "floor_us": round(f["median"], 2),
@@ -120,10 +120,6 @@ def run() -> dict[str, Any]:
     result["budget_ratio"] = {"320x240": 6.0, "640x480": 8.0}
     result["load_average_1min"] = round(os.getloadavg()[0], 2)
     return result
-
-
-if __name__ == "__main__":
-    print(json.dumps(run(), indent=2))
 
 
 # --- calibration on rendered data with known truth ---
@@ -194,3 +190,7 @@ def calibration(views: int = 16, seed: int = 11) -> dict[str, Any]:
             "offset_err_mm": round(offset_change_mm(board_fit, truth.laser), 3),
         },
     }
+
+
+if __name__ == "__main__":
+    print(json.dumps(run(), indent=2))
