@@ -52,11 +52,13 @@ def test_estop_and_fault_latch():
     g.offer(ARM, 1, 0.0)
     g.offer(GateCommand(0.5, 0.0, estop=True), 2, 0.01)
     assert g.latch is Latch.ESTOP and g.output(0.01).v_mps == 0.0
-    g.offer(ARM, 3, 0.02)
-    g.fault("imu unplugged", 0.03)
-    assert not g.offer(ARM, 4, 0.04) and g.latch is Latch.FAULT
-    g.clear_fault()
-    assert g.offer(ARM, 5, 0.05) and g.latch is None
+    f = CommandGate(0.25)
+    f.offer(ARM, 1, 0.0)
+    f.fault("imu unplugged", 0.03)
+    assert not f.offer(ARM, 2, 0.04) and f.latch is Latch.FAULT
+    f.clear_fault()
+    assert f.offer(ARM, 3, 0.05)
+    assert f.output(0.05).latch is None
 
 
 def test_non_finite_command_refused():
