@@ -64,6 +64,8 @@ class MasStats:
     ta_ms: list[float] = field(default_factory=list)
     watchdog_latency_ms: list[float] = field(default_factory=list)
     estops: int = 0
+    envelope_interventions: int = 0  # commands the robot-side envelope changed (issue 9)
+    envelope_active_s: float = 0.0
 
 
 class MasCore:
