@@ -4,7 +4,7 @@ The vehicle follows a commanded (v, omega) through its motor model: a first-orde
 constant ``tau_s`` whose rate is limited to the acceleration limit (a_c by default) and the angular
 acceleration limit. It integrates at a fixed step (100 Hz by default). Its attitude is the
 rigid-body resting pose of two rigid tracks on the terrain (the programme of
-``vehicle.pose.resting_pose``, solved by ``sim.resting`` in one shot), never a plane fit.
+``vehicle.pose``, solved exactly by its ``RestingSolver``), never a plane fit.
 
 Speed is along the ground: the horizontal motion is v*cos(pitch) along the heading, and the yaw
 rate is omega*cos(roll)/cos(pitch) (the body rate about a tilted Z_b). Within one ``advance`` call
@@ -22,9 +22,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sim.heightmap import Heightmap
-from sim.resting import RestingSolver
 from vehicle import VehicleParams
-from vehicle.pose import track_sample_offsets
+from vehicle.pose import RestingSolver, track_sample_offsets
 
 FloatArray = NDArray[np.float64]
 
@@ -242,13 +241,12 @@ class VehicleSim:
             xs = np.concatenate([xs, xs[-1] + d * math.cos(heading)])
             ys = np.concatenate([ys, ys[-1] + d * math.sin(heading)])
             yaws = np.concatenate([yaws, np.full(d.shape, yaws[-1])])
-        c, s = np.cos(yaws)[:, None, None], np.sin(yaws)[:, None, None]
-        off = self._offsets[None, None, :]
-        lat = self._lat[None, :, None]
-        px = xs[:, None, None] + off * c - lat * s  # (poses, track, samples)
-        py = ys[:, None, None] + off * s + lat * c
-        h = self.terrain.sample(px, py)
-        pose = self._solver.solve(h[:, 0, :], h[:, 1, :])
+        c, s = np.cos(yaws)[None, None, :], np.sin(yaws)[None, None, :]
+        off = self._offsets[None, :, None]
+        lat = self._lat[:, None, None]
+        px = xs[None, None, :] + off * c - lat * s  # (track, samples, poses): the solver's layout
+        py = ys[None, None, :] + off * s + lat * c
+        pose = self._solver.solve_tracks(self.terrain.sample(px, py))
         ahead = tuple(
             (float(pose.roll_rad[i]), float(pose.pitch_rad[i])) for i in range(n, xs.shape[0])
         )

@@ -44,7 +44,6 @@ CORE_MODULES = [
     "sim.terrain_features",
     "sim.scenario",
     "sim.vehicle",
-    "sim.resting",
     "sim.tilt_sensor",
     "sim.referee",
     "sim.render",
@@ -64,7 +63,6 @@ CORE_MODULES = [
     "mas.terrain.full",
     "mas.terrain.paper",
     "mas.terrain.selection",
-    "mas.terrain.resting",
     "mas.terrain.grid",
     "mas.terrain.mapping",
 ]

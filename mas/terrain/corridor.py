@@ -2,7 +2,7 @@
 
 Poses lie on the arc of constant curvature through the current pose, at even horizontal spacing;
 at each, the heights under both track centre lines (y = +/-W/2) are read from the grid and the
-rigid-track resting pose of ``vehicle.pose`` (solved by mas.terrain.resting) gives the attitude.
+rigid-track resting pose of ``vehicle.pose`` (its exact ``RestingSolver``) gives the attitude.
 Heights are read at twice the solver's sample density and max-pooled onto its samples, so a
 feature narrower than a sample spacing still lifts the track. A pose with any unknown cell under
 a track is unknown (NaN), never flat. Path distances are the 3-D distance travelled, the
@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mas.terrain.grid import FILLED, HeightGrid
-from mas.terrain.resting import RestingSolver
+from vehicle.pose import RestingSolver
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -69,7 +69,7 @@ class PoseEvaluator:
     ) -> None:
         n = max(2, int(np.ceil(track_length_m / track_step_m)) + 1)
         centres = np.linspace(-track_length_m / 2, track_length_m / 2, n)
-        self.solver = RestingSolver(centres)
+        self.solver = RestingSolver(centres, half_width_m)
         spacing = track_length_m / (n - 1)
         k = max(1, int(np.ceil(spacing / (0.9 * cell_m))))
         # each window: k + 1 reads from -half to +half a step, clipped to the track
@@ -113,14 +113,14 @@ class PoseEvaluator:
         # props up a later pose.
         sensed = _window_max(np.where(assumed, np.nan, z), shape)
         heights = np.where(np.isnan(sensed), _window_max(z, shape), sensed).reshape(2, self._n, -1)
-        roll, pitch, _ = self.solver.solve(heights, self.half_width_m)
+        rest = self.solver.solve_tracks(heights)
         # FILLED when assumed cells carry a real share of the pose (a few isolated filled
         # holes in sensed ground do not)
         if assumed.any():
             filled = assumed.sum(axis=0) > _FILLED_SHARE * src.shape[0]
         else:
             filled = np.zeros(x_m.shape, bool)
-        return CorridorPoses(h_m, x_m, y_m, yaw_rad, roll, pitch, filled)
+        return CorridorPoses(h_m, x_m, y_m, yaw_rad, rest.roll_rad, rest.pitch_rad, filled)
 
 
 def _window_max(z: FloatArray, shape: tuple[int, ...]) -> FloatArray:
