@@ -13,8 +13,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from mas.inclinometer.attitude import DeviceAttitude
 from vehicle.frames import FloatArray, roll_pitch_from_rotation, rotation
 
@@ -57,7 +55,9 @@ class Mount:
         self._r_bd: FloatArray = rotation(
             math.radians(c.roll_deg), math.radians(c.pitch_deg), math.radians(c.yaw_deg)
         )
-        self._identity = bool(np.allclose(self._r_bd, np.eye(3)))
+        # exactly aligned only: allclose took mounts of up to ~1e-5 rad as aligned in to_body
+        # while to_device applied them, so the two were not inverses
+        self._identity = c.roll_deg == c.pitch_deg == c.yaw_deg == 0.0
         self._roll0 = math.radians(c.roll_offset_deg)
         self._pitch0 = math.radians(c.pitch_offset_deg)
 
