@@ -1,17 +1,17 @@
-"""The simulated inclinometer: what an accelerometer-referenced tilt sensor reads on the vehicle.
+"""The simulated inclinometer: the shared sensor model plus what only a simulator needs.
 
-The model (DESIGN.md §3, shared with the MAS-side compensation documented in docs/terrain.md):
+The model itself (specific-force direction, gyro-stabilised first-order error filter with tau)
+is ``vehicle.inclinometer``, the same one the MAS and the RCS compensate with; its one
+description is docs/terrain.md ("Inclinometer under acceleration"). Per 10 ms simulation step:
 
-    f_B   = (a, v*omega, 0) + g * (k_Xb, k_Yb, k_Zb)      specific force in {B}
-    u     = f_B / |f_B|                                   its direction
-    m    <- m + (1 - exp(-dt / tau)) * (u - m)            first-order low-pass, every sim step
-    roll  = atan2(m_y, m_z) + bias_roll + noise
-    pitch = -asin(m_x / |m|) + bias_pitch + noise
+    e     <- e_raw + (e - e_raw) * exp(-dt / tau)     e_raw = apparent - true (a, v*omega)
+    roll  = true roll  + e_roll  + bias_roll  + noise
+    pitch = true pitch + e_pitch + bias_pitch + noise
 
-(k_Xb, k_Yb, k_Zb) is the up vector in {B} at the true attitude (eq 22-24), so at rest the
-reading is the true attitude. Braking (a < 0) reads nose-down and a left turn reads left-side-up.
-With ``accel_error = false`` the acceleration term is dropped (an ideal sensor, still filtered);
-``tau_s = 0`` disables the filter. Noise is drawn per reading, the bias is constant.
+At rest the reading is the true attitude; braking (a < 0) reads nose-down and a left turn reads
+left-side-up. With ``accel_error = false`` the acceleration error is dropped (an ideal sensor);
+``tau_s = 0`` disables the filter. Noise is drawn per reading, the bias is constant; unplugging
+is a world fault (``imu_unplug`` in sim.world).
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sim.vehicle import Trajectory, VehicleState
-from vehicle import G
+from vehicle.inclinometer import AccelerationErrorFilter, acceleration_error
 
 
 @dataclass(frozen=True)
@@ -31,7 +31,7 @@ class InclinometerModel:
 
     tau_s: float = field(
         default=0.2,
-        metadata={"ge": 0, "le": 10, "help": "low-pass time constant on the specific force"},
+        metadata={"ge": 0, "le": 10, "help": "gyro-stabilisation time constant of the error"},
     )
     accel_error: bool = field(
         default=True, metadata={"help": "read the specific force (true) or gravity alone"}
@@ -43,29 +43,6 @@ class InclinometerModel:
     bias_pitch_deg: float = field(default=0.0, metadata={"ge": -10, "le": 10})
 
 
-def specific_force_direction(
-    roll_rad: np.ndarray, pitch_rad: np.ndarray, a_mps2: np.ndarray, vw_mps2: np.ndarray
-) -> np.ndarray:
-    """Unit specific-force vectors (..., 3) in {B} for the given true attitude and loads."""
-    cp = np.cos(pitch_rad)
-    f = np.stack(
-        [
-            a_mps2 - G * np.sin(pitch_rad),
-            vw_mps2 + G * np.sin(roll_rad) * cp,
-            G * np.cos(roll_rad) * cp,
-        ],
-        axis=-1,
-    )
-    out: np.ndarray = f / np.linalg.norm(f, axis=-1, keepdims=True)
-    return out
-
-
-def tilt_of(m: np.ndarray) -> tuple[float, float]:
-    """(roll, pitch) of a (not necessarily unit) up-direction vector in {B}."""
-    norm = float(np.linalg.norm(m))
-    return math.atan2(float(m[1]), float(m[2])), -math.asin(max(-1.0, min(1.0, float(m[0]) / norm)))
-
-
 class SimInclinometer:
     """Feed it every trajectory the vehicle drives; ``read()`` gives the sensor's roll and pitch."""
 
@@ -74,47 +51,44 @@ class SimInclinometer:
     ) -> None:
         self.model = model
         self._rng = rng
-        self._m = self._direction(
-            np.array([initial.roll_rad]),
-            np.array([initial.pitch_rad]),
-            np.array([initial.a_mps2]),
-            np.array([initial.vw_mps2]),
-        )[0]
-
-    def _direction(
-        self, roll: np.ndarray, pitch: np.ndarray, a: np.ndarray, vw: np.ndarray
-    ) -> np.ndarray:
-        if not self.model.accel_error:
-            a, vw = np.zeros_like(a), np.zeros_like(vw)
-        return specific_force_direction(roll, pitch, a, vw)
+        self._filter = AccelerationErrorFilter(model.tau_s)
+        self._true = (initial.roll_rad, initial.pitch_rad)
+        if model.accel_error:  # start at the steady state of the initial motion
+            self._filter.error = acceleration_error(
+                initial.roll_rad, initial.pitch_rad, initial.a_mps2, initial.vw_mps2
+            )
+        else:
+            self._filter.error = (0.0, 0.0)
 
     def update(self, traj: Trajectory) -> None:
-        """Run the low-pass over every step of ``traj`` (closed form of the per-step recurrence)."""
+        """Step the error filter over every step of ``traj``."""
         n = len(traj)
         if n == 0:
             return
-        u = self._direction(traj.roll_rad, traj.pitch_rad, traj.a_mps2, traj.vw_mps2)
-        if self.model.tau_s <= 0:
-            self._m = u[-1]
-            return
-        keep = math.exp(-traj.step_s / self.model.tau_s)
-        # m_n = keep^n m_0 + sum_k (1 - keep) keep^(n-1-k) u_k
-        w = (1.0 - keep) * keep ** np.arange(n - 1, -1, -1, dtype=np.float64)
-        self._m = keep**n * self._m + w @ u
+        dt = traj.step_s
+        if self.model.accel_error:
+            roll, pitch, a, vw = (
+                traj.roll_rad.tolist(),
+                traj.pitch_rad.tolist(),
+                traj.a_mps2.tolist(),
+                traj.vw_mps2.tolist(),
+            )
+            for i in range(n):
+                self._filter.step(dt, acceleration_error(roll[i], pitch[i], a[i], vw[i]))
+        self._true = (float(traj.roll_rad[-1]), float(traj.pitch_rad[-1]))
 
     @property
-    def filtered_direction(self) -> np.ndarray:
-        """The low-passed specific-force direction in {B} (before bias and noise)."""
-        out: np.ndarray = self._m.copy()
-        return out
+    def error_rad(self) -> tuple[float, float]:
+        """The acceleration error the reading carries now (before bias and noise)."""
+        return self._filter.error or (0.0, 0.0)
 
     def read(self) -> tuple[float, float]:
         """One reading: (roll_rad, pitch_rad) with bias and fresh noise."""
-        roll, pitch = tilt_of(self._m)
+        er, ep = self.error_rad
         m = self.model
         sd = math.radians(m.noise_std_deg)
         nr, npitch = self._rng.normal(0.0, sd, 2) if sd > 0 else (0.0, 0.0)
         return (
-            roll + math.radians(m.bias_roll_deg) + float(nr),
-            pitch + math.radians(m.bias_pitch_deg) + float(npitch),
+            self._true[0] + er + math.radians(m.bias_roll_deg) + float(nr),
+            self._true[1] + ep + math.radians(m.bias_pitch_deg) + float(npitch),
         )

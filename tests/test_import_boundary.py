@@ -57,7 +57,6 @@ CORE_MODULES = [
     "mas.inclinometer.gx1",
     "mas.inclinometer.mip",
     "mas.inclinometer.mount",
-    "mas.inclinometer.compensation",
     "mas.inclinometer.config",
     "mas.terrain",
     "mas.terrain.full",

@@ -1,18 +1,17 @@
-"""The inclinometer: MicroStrain protocol parsers (sans-IO), the mount transform into {B},
-acceleration compensation, and (in :mod:`mas.inclinometer.driver`) the asyncio serial driver.
+"""The inclinometer: MicroStrain protocol parsers (sans-IO), the mount transform into {B}, and
+(in :mod:`mas.inclinometer.driver`) the asyncio serial driver. The acceleration-error model and
+its compensation are shared with the simulator and the RCS: ``vehicle.inclinometer``.
 
 Everything here except ``driver`` is pure and imports no I/O library.
 """
 
 from mas.inclinometer.attitude import DeviceAttitude, ParserStats
-from mas.inclinometer.compensation import AttitudeCompensator, apparent_attitude
 from mas.inclinometer.config import InclinometerConfig
 from mas.inclinometer.gx1 import Gx1Parser
 from mas.inclinometer.mip import MipParser
 from mas.inclinometer.mount import Mount, MountConfig
 
 __all__ = [
-    "AttitudeCompensator",
     "DeviceAttitude",
     "Gx1Parser",
     "InclinometerConfig",
@@ -20,7 +19,6 @@ __all__ = [
     "Mount",
     "MountConfig",
     "ParserStats",
-    "apparent_attitude",
     "make_parser",
 ]
 

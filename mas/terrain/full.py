@@ -22,7 +22,6 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from mas.inclinometer.compensation import AttitudeCompensator
 from mas.terrain.config import TerrainConfig
 from mas.terrain.corridor import CorridorPoses, PoseEvaluator, arc_poses, path_distances
 from mas.terrain.grid import HeightGrid, IntArray
@@ -36,6 +35,7 @@ from mas.terrain.mapping import (
     rotation,
 )
 from mas.terrain.selection import select_samples
+from vehicle.inclinometer import AttitudeCompensator
 from vehicle.params import VehicleParams
 from vehicle.prediction import SampleFlag, TerrainPrediction, TerrainSample, TerrainStatus
 

@@ -14,7 +14,7 @@ import math
 from rcs.supervisor.config import Mode, SupervisorConfig
 from rcs.supervisor.decision import Decision, StopKind
 from rcs.supervisor.inputs import Intent, Measured, check_inputs
-from vehicle.inclinometer import compensate_attitude
+from vehicle.inclinometer import AttitudeCompensator
 from vehicle.limits import Constraint, Limits, MotionState, Reason, envelope
 from vehicle.params import VehicleParams
 from vehicle.prediction import SampleFlag, TerrainPrediction, TerrainSample
@@ -48,9 +48,8 @@ class Supervisor:
         self._budget_bad = 0
         self._budget_good = 0
         self._degraded = False
-        # longitudinal and lateral acceleration through the inclinometer's own filter
-        self._a_filt = 0.0
-        self._vw_filt = 0.0
+        # the inclinometer's acceleration error, through its own filter (vehicle.inclinometer)
+        self._compensator = AttitudeCompensator(self.options.inclinometer_tau_s)
         self._fault: str | None = None  # latched fault, cleared by a neutral command
         self._last_terrain: TerrainPrediction | None = None
 
@@ -161,15 +160,9 @@ class Supervisor:
         """The inclinometer attitude with its acceleration error removed (DESIGN.md §3)."""
         if not self.options.compensate_inclinometer:
             return m.roll_rad, m.pitch_rad
-        a, vw = m.a_mps2, m.v_mps * m.omega_rad_s
-        tau = self.options.inclinometer_tau_s
-        if tau > 0.0:  # the error the filtered reading carries is the filtered acceleration's
-            k = dt / (tau + dt)
-            a = self._a_filt = self._a_filt + k * (a - self._a_filt)
-            vw = self._vw_filt = self._vw_filt + k * (vw - self._vw_filt)
-        if a == 0.0 and vw == 0.0:
-            return m.roll_rad, m.pitch_rad
-        return compensate_attitude(m.roll_rad, m.pitch_rad, a, vw)
+        return self._compensator.compensate(
+            dt, m.roll_rad, m.pitch_rad, m.a_mps2, m.v_mps * m.omega_rad_s
+        )
 
     def _vehicle(self, cg_height_m: float | None) -> VehicleParams:
         h = self.params.cg_height_m if cg_height_m is None else cg_height_m

@@ -2,8 +2,8 @@
 a MIP device (3DM-GX3/4/5, streaming filter Euler angles).
 
 The attitude comes from a callable returning the vehicle's (roll, pitch, yaw) in {B} radians,
-so the simulator feeds the true attitude (with its own acceleration-error model, see
-mas.inclinometer.compensation); the emulator turns it into device-frame angles through the
+so the simulator feeds the attitude its sensor model indicates (sim.tilt_sensor on the shared
+vehicle.inclinometer model); the emulator turns it into device-frame angles through the
 mount and encodes them exactly as the device does. Faults: Gaussian noise, garbage bytes,
 corrupted checksums, silence and unplug / replug.
 

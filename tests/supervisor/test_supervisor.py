@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from rcs.supervisor import Intent, Measured, Mode, StopKind, Supervisor, SupervisorConfig, events
 from vehicle import VehicleParams
-from vehicle.inclinometer import apparent_attitude
+from vehicle.inclinometer import AccelerationErrorFilter, acceleration_error, apparent_attitude
 from vehicle.limits import Constraint, stop_speed
 from vehicle.prediction import SampleFlag, TerrainPrediction, TerrainSample, TerrainStatus
 from vehicle.stability import RollRegion
@@ -254,6 +254,29 @@ def test_full_compensates_the_inclinometer_under_braking():
     off = run(Supervisor(Mode.FULL, P, cfg), 1, Intent(0.5, 0.0), slope, reading)[0]
     assert on.v_d_mps == P.v_max_mps
     assert off.v_d_mps == 0.0 and off.reason.nogo == "table2"
+
+
+def test_full_removes_a_filtered_inclinometer_error_exactly():
+    """With inclinometer_tau_s set, readings of the shared filtered sensor model give the same
+    decisions as the true attitude uncompensated: the supervisor inverts that model."""
+    tau = 0.5
+    sensor = AccelerationErrorFilter(tau)
+    on = Supervisor(Mode.FULL, P, SupervisorConfig(inclinometer_tau_s=tau))
+    off = Supervisor(Mode.FULL, P, SupervisorConfig(compensate_inclinometer=False))
+    slope = ground(TerrainSample(0.5, R(15), R(8)))
+    for k in range(30):
+        v, w, a = 0.6, (R(40) if 5 <= k < 15 else 0.0), (-1.5 if 10 <= k < 20 else 0.0)
+        roll, pitch = R(10) * math.sin(0.3 * k), R(12) + R(3) * math.cos(0.2 * k)
+        er, ep = sensor.step(T_S, acceleration_error(roll, pitch, a, v * w))
+        now = T_S * (k + 1)
+        intent = Intent(0.6, w)
+        d_on = on.step(now, intent, slope, Measured(v, w, roll + er, pitch + ep, a))
+        d_off = off.step(now, intent, slope, Measured(v, w, roll, pitch, a))
+        assert d_on.limits is not None and d_off.limits is not None
+        for got, want in zip(d_on.limits, d_off.limits, strict=True):
+            if isinstance(want, float):
+                assert got == pytest.approx(want, abs=1e-9)
+        assert (d_on.v_mps, d_on.omega_rad_s) == pytest.approx((d_off.v_mps, d_off.omega_rad_s))
 
 
 def test_reverse_is_capped_without_terrain_behind():

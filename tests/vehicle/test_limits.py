@@ -1,5 +1,5 @@
 """The shared safety envelope (vehicle/limits.py), the paper's tables on one attitude
-(vehicle/tables.py) and the inclinometer compensation, against hand-worked cases."""
+(vehicle/tables.py), against hand-worked cases."""
 
 import math
 from collections.abc import Sequence
@@ -9,7 +9,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from vehicle import G, VehicleParams, bounds_at
-from vehicle.inclinometer import apparent_attitude, compensate_attitude
 from vehicle.limits import (
     Constraint,
     LimitOptions,
@@ -348,27 +347,3 @@ def test_paper_divisor_ignores_reverse():
     """The paper's eq 29 divisor is always positive: reversing does not flip the interval."""
     s = TerrainSample(0.68, R(20), R(10))
     assert table_limits(P70, s, -0.3).omega_ub_rad_s == table_limits(P70, s, 0.3).omega_ub_rad_s
-
-
-# Inclinometer under acceleration ----------------------------------------------------------------
-
-
-def test_inclinometer_errors_match_design():
-    """Braking at a_c reads ~8.7 deg nose-down, v*omega = 1.35 reads ~7.8 deg left-up (DESIGN.md §3)."""
-    _, pitch = apparent_attitude(0.0, 0.0, -1.5, 0.0)
-    roll, _ = apparent_attitude(0.0, 0.0, 0.0, 1.35)
-    assert math.degrees(pitch) == pytest.approx(8.70, abs=0.01)
-    assert math.degrees(roll) == pytest.approx(7.84, abs=0.01)
-
-
-@given(
-    roll=st.floats(-0.8, 0.8),
-    pitch=st.floats(-0.8, 0.8),
-    a=st.floats(-3.0, 3.0),
-    vw=st.floats(-3.0, 3.0),
-)
-def test_compensation_inverts_the_error(roll, pitch, a, vw):
-    """compensate_attitude recovers the true attitude from an accelerated reading."""
-    r_m, p_m = apparent_attitude(roll, pitch, a, vw)
-    r, p = compensate_attitude(r_m, p_m, a, vw)
-    assert r == pytest.approx(roll, abs=1e-9) and p == pytest.approx(pitch, abs=1e-9)
