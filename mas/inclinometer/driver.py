@@ -36,7 +36,7 @@ from mas.inclinometer.mount import Mount
 log = structlog.get_logger(__name__)
 
 OpenSerial = Callable[..., Awaitable[tuple[asyncio.StreamReader, asyncio.StreamWriter]]]
-UDEV_RULE = "deploy/99-turnover-guard-inclinometer.rules"
+UDEV_RULE = "deploy/99-turnover-guard.rules"
 
 
 class InclinometerState(StrEnum):
@@ -70,13 +70,13 @@ def describe_open_error(port: str, exc: BaseException) -> str:
     if code == errno.ENOENT or isinstance(exc, FileNotFoundError):
         return (
             f"inclinometer port {port} does not exist: plug the device in, check "
-            f"[inclinometer] port (ls /dev/serial/by-id/), or install the udev rule {UDEV_RULE} for a "
-            "stable name"
+            f"[inclinometer] port (ls /dev/serial/by-id/), or install the udev rules {UDEV_RULE} for a "
+            "stable name (/dev/inclinometer)"
         )
     if code in (errno.EACCES, errno.EPERM) or isinstance(exc, PermissionError):
         return (
             f"permission denied opening inclinometer port {port}: add the service user to the "
-            "dialout group (sudo usermod -aG dialout USER, then log in again) or install the udev rule "
+            "dialout group (sudo usermod -aG dialout USER, then log in again) or install the udev rules "
             f"{UDEV_RULE}"
         )
     if code == errno.EBUSY:

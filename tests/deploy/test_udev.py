@@ -86,10 +86,14 @@ def test_roboteq_link() -> None:
 
 
 def test_inclinometer_adapters() -> None:
-    """FTDI and Prolific USB-serial adapters become /dev/inclinometer for dialout."""
-    found = {(r["ATTRS{idVendor}"], r["ATTRS{idProduct}"]) for r in symlinked("inclinometer")}
-    assert found == {("0403", "6001"), ("067b", "2303")}
-    assert all(r["GROUP"] == "dialout" for r in symlinked("inclinometer"))
+    """FTDI and Prolific USB-serial adapters (3DM-GX1) and a native-USB MicroStrain (3DM-GX3/4/5)
+    become /dev/inclinometer for dialout."""
+    links = symlinked("inclinometer")
+    found = {(r["ATTRS{idVendor}"], r.get("ATTRS{idProduct}")) for r in links}
+    assert found == {("0403", "6001"), ("067b", "2303"), ("199b", None)}
+    native = next(r for r in links if r["ATTRS{idVendor}"] == "199b")
+    assert native["SUBSYSTEM"] == "tty" and native["KERNEL"].startswith("ttyACM")
+    assert all(r["GROUP"] == "dialout" and r["MODE"] == "0660" for r in links)
 
 
 def test_joystick_read_write_and_camera_group() -> None:
@@ -100,6 +104,11 @@ def test_joystick_read_write_and_camera_group() -> None:
     cam = [r for r in parsed if r.get("SUBSYSTEM") == "video4linux" and "GROUP" in r]
     assert cam and all(r["GROUP"] == "video" for r in cam)
     assert symlinked("turnover-guard/joystick") and symlinked("turnover-guard/camera")
+
+
+def test_one_rules_file() -> None:
+    """deploy/ ships a single udev rules file for every device (one install step)."""
+    assert [p.name for p in RULES.parent.glob("*.rules")] == [RULES.name]
 
 
 def test_parser_rejects_bad_syntax() -> None:

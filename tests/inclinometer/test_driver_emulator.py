@@ -159,7 +159,7 @@ async def test_missing_port_reports_the_fix(tmp_path):
 def test_permission_error_names_dialout():
     """EACCES explains the dialout group and the udev rule."""
     msg = describe_open_error("/dev/ttyUSB0", OSError(errno.EACCES, "Permission denied"))
-    assert "/dev/ttyUSB0" in msg and "dialout" in msg and "deploy/" in msg
+    assert "/dev/ttyUSB0" in msg and "dialout" in msg and "deploy/99-turnover-guard.rules" in msg
 
 
 def test_config_refuses_polled_mip():
