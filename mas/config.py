@@ -10,25 +10,15 @@ from mas.inclinometer.config import InclinometerConfig
 from mas.motors.config import MotorsConfig
 from mas.terrain.config import TerrainConfig
 from mas.terrain.mapping import check_fits
+from protocol.config import DaemonLinkConfig
 from vehicle import VehicleParams
 
 
 @dataclass(frozen=True)
-class MasLinkConfig:
+class MasLinkConfig(DaemonLinkConfig):
+    """``[link]`` on the MAS: the shared key and timing, and the address it listens on."""
+
     listen: str = field(default="0.0.0.0:47800", metadata={"help": "HOST:PORT the MAS listens on"})
-    key_file: str = field(
-        default="/etc/turnover-guard/link.key",
-        metadata={"help": "pre-shared 32-byte key, mode 0600"},
-    )
-    cycle_period_s: float = field(default=0.1, metadata={"gt": 0.005, "le": 1.0, "help": "T_s"})
-    lost_after_cycles: int = field(
-        default=10,
-        metadata={
-            "ge": 2,
-            "le": 1000,
-            "help": "link lost after this many T_s without a valid datagram",
-        },
-    )
 
 
 @dataclass(frozen=True)

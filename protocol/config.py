@@ -1,4 +1,8 @@
-"""Timing of the link (``LinkConfig``); validated, and usable as a TOML config section."""
+"""Timing of the link (``LinkConfig``); validated, and usable as a TOML config section.
+
+``DaemonLinkConfig`` is what the MAS's and the RCS's ``[link]`` sections share (key file and
+timing); each daemon's section adds its address (``listen`` on the MAS, ``peer`` on the RCS).
+"""
 
 from __future__ import annotations
 
@@ -48,3 +52,26 @@ class LinkConfig:
             lost_after_cycles=lost_after_cycles,
             heartbeat_interval_s=cycle_period_s,
         )
+
+
+@dataclass(frozen=True)
+class DaemonLinkConfig:
+    """The part of a daemon's ``[link]`` section common to the MAS and the RCS."""
+
+    key_file: str = field(
+        default="/etc/turnover-guard/link.key",
+        metadata={"help": "pre-shared 32-byte key, mode 0600"},
+    )
+    cycle_period_s: float = field(default=0.1, metadata={"gt": 0.005, "le": 1.0, "help": "T_s"})
+    lost_after_cycles: int = field(
+        default=10,
+        metadata={
+            "ge": 2,
+            "le": 1000,
+            "help": "link lost after this many T_s without a valid datagram",
+        },
+    )
+
+    def link_config(self) -> LinkConfig:
+        """The link timing for this section: heartbeats every T_s (``LinkConfig.for_cycle``)."""
+        return LinkConfig.for_cycle(self.cycle_period_s, self.lost_after_cycles)

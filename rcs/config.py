@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from common.config import load_config
+from protocol.config import DaemonLinkConfig
 from rcs.haptics.config import HapticsConfig
 from rcs.input.config import JoystickConfig
 from rcs.supervisor.config import SupervisorConfig
@@ -13,21 +14,10 @@ from vehicle import VehicleParams
 
 
 @dataclass(frozen=True)
-class RcsLinkConfig:
+class RcsLinkConfig(DaemonLinkConfig):
+    """``[link]`` on the RCS: the shared key and timing, and the MAS's address."""
+
     peer: str = field(default="127.0.0.1:47800", metadata={"help": "the MAS's HOST:PORT"})
-    key_file: str = field(
-        default="/etc/turnover-guard/link.key",
-        metadata={"help": "pre-shared 32-byte key, mode 0600"},
-    )
-    cycle_period_s: float = field(default=0.1, metadata={"gt": 0.005, "le": 1.0, "help": "T_s"})
-    lost_after_cycles: int = field(
-        default=10,
-        metadata={
-            "ge": 2,
-            "le": 1000,
-            "help": "link lost after this many T_s without a valid datagram",
-        },
-    )
 
 
 @dataclass(frozen=True)

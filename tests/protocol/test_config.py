@@ -6,11 +6,11 @@ from pathlib import Path
 
 import pytest
 
-from common.config import ConfigError, from_mapping
-from mas.config import load_mas_config
+from common.config import ConfigError, from_mapping, to_mapping
+from mas.config import MasLinkConfig, load_mas_config
 from protocol.link import LinkConfig
 from protocol.stats import LinkStats
-from rcs.config import load_rcs_config
+from rcs.config import RcsLinkConfig, load_rcs_config
 from tests.protocol.helpers import connect, make_net
 
 DEPLOY = Path(__file__).resolve().parents[2] / "deploy"
@@ -50,6 +50,31 @@ def test_daemon_sections_build_link_configs() -> None:
         cfg = LinkConfig.for_cycle(link.cycle_period_s, link.lost_after_cycles)
         assert cfg.lost_after_s == pytest.approx(1.0)
         assert cfg.heartbeat_interval_s == link.cycle_period_s
+
+
+def test_daemon_link_sections_keep_their_keys_and_defaults() -> None:
+    """[link] has listen on the MAS and peer on the RCS, and the same key file and timing keys,
+    defaults and limits on both."""
+    common = {
+        "key_file": "/etc/turnover-guard/link.key",
+        "cycle_period_s": 0.1,
+        "lost_after_cycles": 10,
+    }
+    assert to_mapping(MasLinkConfig()) == {**common, "listen": "0.0.0.0:47800"}
+    assert to_mapping(RcsLinkConfig()) == {**common, "peer": "127.0.0.1:47800"}
+    for section in (MasLinkConfig, RcsLinkConfig):
+        with pytest.raises(ConfigError, match="cycle_period_s"):
+            from_mapping(section, {"cycle_period_s": 0.005})
+        with pytest.raises(ConfigError, match="lost_after_cycles"):
+            from_mapping(section, {"lost_after_cycles": 1})
+    with pytest.raises(ConfigError, match="peer"):
+        from_mapping(MasLinkConfig, {"peer": "1.2.3.4:5"})  # each daemon has only its own address
+    with pytest.raises(ConfigError, match="listen"):
+        from_mapping(RcsLinkConfig, {"listen": "0.0.0.0:1"})
+    cfg = from_mapping(
+        RcsLinkConfig, {"cycle_period_s": 0.05, "lost_after_cycles": 4}
+    ).link_config()
+    assert cfg.lost_after_s == pytest.approx(0.2) and cfg.heartbeat_interval_s == 0.05
 
 
 def test_stats_report_shape() -> None:
