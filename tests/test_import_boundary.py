@@ -56,6 +56,7 @@ CORE_MODULES = [
     "mas.inclinometer",
     "mas.inclinometer.gx1",
     "mas.inclinometer.mip",
+    "mas.inclinometer.framing",
     "mas.inclinometer.mount",
     "mas.inclinometer.config",
     "mas.terrain",

@@ -17,6 +17,7 @@ import math
 import struct
 
 from mas.inclinometer.attitude import DeviceAttitude, ParserStats
+from mas.inclinometer.framing import FrameScanner
 
 BAUD = 38400
 CMD_GYRO_EULER = 0x0E
@@ -68,42 +69,29 @@ class Gx1Parser:
 
     ``feed`` accepts any chunking (single bytes, split or merged frames). A byte that cannot start
     a frame is discarded and counted; a candidate frame with a bad checksum is counted and only its
-    first byte is dropped, so a real frame starting inside it is still found.
+    first byte is dropped, so a real frame starting inside it is still found (FrameScanner).
     """
 
     def __init__(self) -> None:
-        self._buf = bytearray()
         self.stats = ParserStats()
+        self._frames = FrameScanner(
+            POLL_EULER, EULER_REPLY_LEN, _reply_length, _checksum_ok, self.stats
+        )
 
     def feed(self, data: bytes | bytearray | memoryview) -> list[DeviceAttitude]:
-        self._buf += data
-        out: list[DeviceAttitude] = []
-        buf = self._buf
-        start = 0
-        while True:
-            head = buf.find(CMD_GYRO_EULER, start)
-            if head < 0:
-                self.stats.discarded_bytes += len(buf) - start
-                start = len(buf)
-                break
-            self.stats.discarded_bytes += head - start
-            start = head
-            if len(buf) - start < EULER_REPLY_LEN:
-                break
-            frame = memoryview(buf)[start : start + EULER_REPLY_LEN]
-            if checksum(frame) == ((frame[-2] << 8) | frame[-1]):
-                out.append(decode_euler(frame))
-                self.stats.samples += 1
-                start += EULER_REPLY_LEN
-            else:
-                self.stats.checksum_errors += 1
-                self.stats.discarded_bytes += 1
-                start += 1
-            frame.release()
-        del buf[:start]
+        out = [decode_euler(frame) for frame in self._frames.feed(data)]
+        self.stats.samples += len(out)
         return out
 
     @property
     def pending_bytes(self) -> int:
         """Bytes held while waiting for the rest of a frame."""
-        return len(self._buf)
+        return self._frames.pending_bytes
+
+
+def _reply_length(_buf: bytearray, _start: int) -> int:
+    return EULER_REPLY_LEN
+
+
+def _checksum_ok(frame: bytes) -> bool:
+    return checksum(frame) == ((frame[-2] << 8) | frame[-1])

@@ -15,6 +15,7 @@ import struct
 from collections.abc import Sequence
 
 from mas.inclinometer.attitude import DeviceAttitude, ParserStats
+from mas.inclinometer.framing import FrameScanner
 
 SYNC = b"\x75\x65"
 DESC_BASE = 0x01
@@ -67,38 +68,13 @@ class MipParser:
     """Byte-stream parser for MIP packets; emits the filter Euler angles it finds."""
 
     def __init__(self) -> None:
-        self._buf = bytearray()
         self.stats = ParserStats()
+        self._frames = FrameScanner(SYNC, _HEADER, _packet_length, _checksum_ok, self.stats)
 
     def feed(self, data: bytes | bytearray | memoryview) -> list[DeviceAttitude]:
-        self._buf += data
         out: list[DeviceAttitude] = []
-        buf = self._buf
-        start = 0
-        while True:
-            head = buf.find(SYNC, start)
-            if head < 0:
-                # keep a trailing 0x75: it may be the first half of the next sync
-                keep = 1 if len(buf) > start and buf[-1] == SYNC[0] else 0
-                self.stats.discarded_bytes += len(buf) - start - keep
-                start = len(buf) - keep
-                break
-            self.stats.discarded_bytes += head - start
-            start = head
-            if len(buf) - start < _HEADER:
-                break
-            total = _HEADER + buf[start + 3] + 2
-            if len(buf) - start < total:
-                break
-            packet = bytes(buf[start : start + total])
-            if fletcher16(packet[:-2]) != (packet[-2], packet[-1]):
-                self.stats.checksum_errors += 1
-                self.stats.discarded_bytes += 1
-                start += 1
-                continue
-            start += total
+        for packet in self._frames.feed(data):
             self._packet(packet, out)
-        del buf[:start]
         return out
 
     def _packet(self, packet: bytes, out: list[DeviceAttitude]) -> None:
@@ -132,4 +108,12 @@ class MipParser:
 
     @property
     def pending_bytes(self) -> int:
-        return len(self._buf)
+        return self._frames.pending_bytes
+
+
+def _packet_length(buf: bytearray, start: int) -> int:
+    return _HEADER + buf[start + 3] + 2
+
+
+def _checksum_ok(packet: bytes) -> bool:
+    return fletcher16(packet[:-2]) == (packet[-2], packet[-1])
