@@ -8,22 +8,20 @@ moves bytes between it and the pty master and ticks its clock. Fault injection: 
 (the controller stops hearing and answering, its watchdog keeps running), ``inject(bytes)``
 (line noise towards the host), ``unplug()`` (closes the master: the host sees the device
 vanish) and ``replug()`` (a new pty, and the optional symlink is moved to it, as udev would).
-
-The pty code is local for now; sim/emulators/pty.py (another branch) will offer a shared one.
+The pty itself is the shared :class:`sim.emulators.pty.PtyPort`, as for the inclinometer.
 """
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
-import os
 import time
-import tty
 from collections.abc import Callable
 from pathlib import Path
 
 import structlog
 
+from sim.emulators.pty import PtyPort
 from sim.emulators.roboteq_model import RoboteqModel
 
 log = structlog.get_logger(__name__)
@@ -49,54 +47,44 @@ class PtyMotorController:
         self._tick_s = tick_s
         self._clock = clock
         self._on_update = on_update
-        self._symlink = Path(symlink) if symlink is not None else None
         self._chunk = reply_chunk_bytes
-        self._master: int | None = None
-        self._slave: int | None = None
-        self._port = ""
+        self._pty = PtyPort(self._received, link=Path(symlink) if symlink is not None else None)
         self._loop: asyncio.AbstractEventLoop | None = None
         self._ticker: asyncio.Task[None] | None = None
-        self.bytes_received = 0
-        self.bytes_sent = 0
-        self.dropped_bytes = 0
         self.received_log = bytearray()  # everything the host wrote, for byte-exact checks
 
     @property
     def port(self) -> str:
         """The path a serial library opens (the symlink when one was asked for)."""
-        return str(self._symlink) if self._symlink is not None else self._port
+        return self._pty.path
 
     @property
     def pty_path(self) -> str:
-        return self._port
+        return self._pty.slave_path
 
     @property
     def plugged(self) -> bool:
-        return self._master is not None
+        return self._pty.plugged
+
+    @property
+    def bytes_received(self) -> int:
+        return self._pty.stats.rx_bytes
+
+    @property
+    def bytes_sent(self) -> int:
+        return self._pty.stats.tx_bytes
+
+    @property
+    def dropped_bytes(self) -> int:
+        """Replies lost: the host not reading (a UART overrun) or the cable unplugged."""
+        return self._pty.stats.dropped_bytes
 
     async def start(self) -> str:
         self._loop = asyncio.get_running_loop()
-        self._open_pty()
+        self._pty.open(self._loop)
+        log.debug("roboteq_emulator_plugged", port=self.pty_path)
         self._ticker = asyncio.create_task(self._tick_forever(), name="roboteq-emulator-tick")
         return self.port
-
-    def _open_pty(self) -> None:
-        assert self._loop is not None
-        master, slave = os.openpty()
-        # Raw mode before anyone opens the slave: no local echo, no CR->LF translation. The
-        # emulator keeps its slave fd open so the master never sees a hang-up between clients.
-        tty.setraw(slave)
-        os.set_blocking(master, False)
-        self._master, self._slave = master, slave
-        self._port = os.ttyname(slave)
-        if self._symlink is not None:
-            tmp = self._symlink.with_name(self._symlink.name + ".tmp")
-            with contextlib.suppress(FileNotFoundError):
-                tmp.unlink()
-            tmp.symlink_to(self._port)
-            tmp.replace(self._symlink)
-        self._loop.add_reader(master, self._readable)
-        log.debug("roboteq_emulator_plugged", port=self._port)
 
     async def _tick_forever(self) -> None:
         while True:
@@ -109,19 +97,7 @@ class PtyMotorController:
                     log.exception("roboteq_emulator_update_failed")
             await asyncio.sleep(self._tick_s)
 
-    def _readable(self) -> None:
-        if self._master is None:
-            return
-        try:
-            data = os.read(self._master, 4096)
-        except BlockingIOError:
-            return
-        except OSError:
-            self.unplug()
-            return
-        if not data:
-            return
-        self.bytes_received += len(data)
+    def _received(self, data: bytes) -> None:
         self.received_log += data
         reply = self.model.receive(data, self._clock())
         if reply:
@@ -138,16 +114,7 @@ class PtyMotorController:
             )
 
     def _write(self, data: bytes) -> None:
-        if self._master is None:
-            return
-        try:
-            n = os.write(self._master, data)
-        except BlockingIOError:
-            n = 0  # the host is not reading: like a UART overrun, the bytes are lost
-        except OSError:
-            return
-        self.bytes_sent += n
-        self.dropped_bytes += len(data) - n
+        self._pty.write(data)  # what the host does not take is lost, as in a UART overrun
 
     # --- fault injection ---------------------------------------------------------------------
 
@@ -161,21 +128,15 @@ class PtyMotorController:
 
     def unplug(self) -> None:
         """Close the master: the host's reads fail as if the USB cable was pulled."""
-        if self._master is None:
-            return
-        if self._loop is not None:
-            self._loop.remove_reader(self._master)
-        for fd in (self._master, self._slave):
-            if fd is not None:
-                with contextlib.suppress(OSError):
-                    os.close(fd)
-        self._master = self._slave = None
-        log.debug("roboteq_emulator_unplugged", port=self._port)
+        if self._pty.plugged:
+            self._pty.unplug()
+            log.debug("roboteq_emulator_unplugged", port=self.pty_path)
 
     def replug(self) -> str:
         """A fresh pty (a new device node); the symlink, if any, follows it."""
         self.unplug()
-        self._open_pty()
+        self._pty.replug()
+        log.debug("roboteq_emulator_plugged", port=self.pty_path)
         return self.port
 
     async def close(self) -> None:
@@ -185,9 +146,7 @@ class PtyMotorController:
                 await self._ticker
             self._ticker = None
         self.unplug()
-        if self._symlink is not None:
-            with contextlib.suppress(FileNotFoundError):
-                self._symlink.unlink()
+        self._pty.close()
 
     async def __aenter__(self) -> PtyMotorController:
         await self.start()

@@ -82,6 +82,11 @@ class PtyPort:
         return str(self._link) if self._link is not None else self._slave_name
 
     @property
+    def slave_path(self) -> str:
+        """The current pty slave's own name (changes at every replug)."""
+        return self._slave_name
+
+    @property
     def plugged(self) -> bool:
         return self._master is not None
 
