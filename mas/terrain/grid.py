@@ -121,21 +121,20 @@ class HeightGrid:
 
     def write_measured(self, idx: IntArray, z_m: FloatArray) -> None:
         """Laser points: the highest point of this call wins its cell, replacing older content."""
-        if idx.size == 0:
-            return
-        self._flat_h[idx] = -np.inf
-        np.maximum.at(self._flat_h, idx, z_m)
-        self._flat_s[idx] = MEASURED
+        self._write_highest(idx, z_m, MEASURED)
 
     def write_bridged(self, idx: IntArray, z_m: FloatArray) -> None:
         """Interpolated heights: into cells not measured (highest of this call wins)."""
         free = self._flat_s[idx] != MEASURED
-        idx, z = idx[free], z_m[free]
+        self._write_highest(idx[free], z_m[free], BRIDGED)
+
+    def _write_highest(self, idx: IntArray, z_m: FloatArray, source: int) -> None:
+        """The highest of this call's heights per cell replaces the cell, marked ``source``."""
         if idx.size == 0:
             return
         self._flat_h[idx] = -np.inf
-        np.maximum.at(self._flat_h, idx, z)
-        self._flat_s[idx] = BRIDGED
+        np.maximum.at(self._flat_h, idx, z_m)
+        self._flat_s[idx] = source
 
     def write_filled(self, idx: IntArray, z_m: FloatArray) -> None:
         """Assumed heights: only into cells never sensed."""
