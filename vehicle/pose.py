@@ -35,7 +35,6 @@ import threading
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.lib.stride_tricks import as_strided
 from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
@@ -43,7 +42,8 @@ IntArray = NDArray[np.intp]
 
 MAX_SLOPE = 4.0  # |dz/dx| of 76 degrees
 _TIE_M = 1e-12  # H_c this close to the best crossing: the balanced case
-_MAX_WORK = 16  # work-buffer sets kept per solver (one per pose count seen)
+_CHUNK_ELEMENTS = 1 << 20  # poses per pass: at most ~8 MB of work arrays
+_WORK_BYTES = 32 << 20  # work arrays kept per thread, one exact-size set per (N, pose count)
 _MAX_SOLVERS = 8  # solvers cached per thread by resting_pose
 
 
@@ -64,8 +64,9 @@ class RestingSolver:
     ``x_m`` (N,) are the sample positions along each track relative to the vehicle centre,
     forward positive; they must be evenly spaced and centred (``track_sample_offsets``).
     Arrays run with the pose axis last, so every reduction runs over a leading axis (numpy
-    reduces short inner axes an order of magnitude slower). A solver keeps work buffers between
-    calls: use one per thread.
+    reduces short inner axes an order of magnitude slower). Work arrays are kept between calls
+    per thread, so solvers may be shared across threads; many poses at once are solved in
+    chunks, so the work arrays stay under ~8 MB.
     """
 
     def __init__(self, x_m: FloatArray, half_width_m: float) -> None:
@@ -92,14 +93,13 @@ class RestingSolver:
         rise = -u[:c]  # |u_m| of the rising lines (m < c)
         fall = u[c + 1 :]  # u_m of the falling lines (m > c)
         den = rise[:, None] + fall[None, :]
-        # crossing of rising line m and falling line k, at u = 0: w_rise H_m + w_fall H_k
-        self._w_rise = (fall[None, :] / den)[:, :, None]
-        self._w_fall = (rise[:, None] / den)[:, :, None]
-        self._inv_den = (1.0 / den).ravel()  # slope of that crossing: (H_k - H_m) / den
+        self._inv_den = (1.0 / den)[:, :, None]
+        self._rise3 = rise[:, None, None]
         self._inv_rise = (1.0 / rise)[:, None]
         self._xcol = x[None, :, None]
-        self._half_inv_w = 0.5 / self.half_width_m
-        self._work: dict[int, tuple[FloatArray, FloatArray, FloatArray, FloatArray, IntArray]] = {}
+        hiw = 0.5 / self.half_width_m
+        self._mix = np.array([[0.5, 0.5], [hiw, -hiw]])  # (cL, cR) -> (z0, b)
+        self._chunk = max(1, _CHUNK_ELEMENTS // (n * (2 * n - 1) + 2 * c * c))
 
     def solve(self, z_left_m: FloatArray, z_right_m: FloatArray) -> RestingPose:
         """Resting poses for heights under the left and right tracks, each of shape (..., N)."""
@@ -126,54 +126,72 @@ class RestingSolver:
         z = np.asarray(z_m, dtype=np.float64)
         if z.ndim != 3 or z.shape[:2] != (2, self.n):
             raise ValueError(f"RestingSolver.solve_tracks: z_m must be (2, {self.n}, poses)")
+        p = z.shape[2]
+        if p > self._chunk:  # bounded memory: solve in chunks of poses
+            parts = [self._solve(z[:, :, i : i + self._chunk]) for i in range(0, p, self._chunk)]
+            return RestingPose(*(np.concatenate(f) for f in zip(*parts, strict=True)))
+        return RestingPose(*self._solve(z))
+
+    def _solve(self, z: FloatArray) -> tuple[FloatArray, ...]:
+        """(roll, pitch, z0, a, b) for at most one chunk of poses, heights (2, N, P)."""
         c = self._c
         p = z.shape[2]
         if p == 0:
-            empty = np.zeros(0)
-            return RestingPose(empty, empty, empty, empty, empty)
-        skew, band, cross, tmp, cols = self._buffers(p)
+            return (np.zeros(0),) * 5
+        skew, band, cols = _work_buffers(self.n, p)
         # max-plus convolution: band[i, j] is skew[i, i + j]; the rest of skew stays -inf
         np.add(z[0][:, None, :], z[1][None, :, :], out=band)
         h = skew.max(axis=0)  # (2N-1, P): H_m
-        np.multiply(h[:c, None, :], self._w_rise, out=cross)
-        np.multiply(h[None, c + 1 :, :], self._w_fall, out=tmp)
-        cross += tmp
+        # rising line m meets falling line k at slope (H_k - H_m) / den, height H_m + slope r_m
+        tmp = np.subtract(h[None, c + 1 :, :], h[:c, None, :])  # fresh arrays come cache-hot
+        tmp *= self._inv_den
+        cross = np.multiply(tmp, self._rise3)
+        cross += h[:c, None, :]
         flat = cross.reshape(c * c, p)
+        # NaN heights make NaN crossings, which argmax picks first: an unknown pose gets a NaN
+        # slope and so NaN everywhere (tests)
         best = flat.argmax(axis=0)
-        a = h[best % c + (c + 1), cols]
-        a -= h[best // c, cols]
-        a *= self._inv_den[best]
-        hc = h[c]  # every height enters H_c, so it is NaN exactly when the pose is unknown
+        a = tmp.reshape(c * c, p)[best, cols]  # the best crossing's slope
+        hc = h[c]
         balanced = flat[best, cols] <= hc + _TIE_M
         if balanced.any():
             # the top of the optimal interval: the largest slope keeping every rising line <= H_c
             a = np.where(balanced, ((hc - h[:c]) * self._inv_rise).min(axis=0), a)
-        a[np.isnan(hc)] = np.nan
-        np.clip(a, -MAX_SLOPE, MAX_SLOPE, out=a)
+        np.minimum(np.maximum(a, -MAX_SLOPE, out=a), MAX_SLOPE, out=a)
         cont = (z - a * self._xcol).max(axis=1)  # (2, P): contact height under each track centre
-        b = cont[0] - cont[1]
-        b *= self._half_inv_w
-        pitch = -np.arctan(a)
-        roll = np.arctan2(b, np.sqrt(1.0 + a * a))
-        return RestingPose(roll, pitch, 0.5 * (cont[0] + cont[1]), a, b)
-
-    def _buffers(self, p: int) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, IntArray]:
-        """Work arrays for P poses: the skewed sum buffer (its padding is -inf and never
-        written), its band view, the crossing tables and the column index."""
-        got = self._work.get(p)
-        if got is None:
-            if len(self._work) >= _MAX_WORK:
-                self._work.clear()
-            n, c = self.n, self._c
-            skew = np.full((n, 2 * n - 1, p), -np.inf)
-            s0, s1, s2 = skew.strides
-            band: FloatArray = as_strided(skew, shape=(n, n, p), strides=(s0 + s1, s1, s2))
-            got = (skew, band, np.empty((c, c, p)), np.empty((c, c, p)), np.arange(p))
-            self._work[p] = got
-        return got
+        z0, b = self._mix @ cont  # centre height and cross slope
+        pitch = np.arctan(a)
+        np.negative(pitch, out=pitch)
+        roll = np.arctan2(b, np.hypot(1.0, a))
+        return roll, pitch, z0, a, b
 
 
 _local = threading.local()
+WorkBuffers = tuple[FloatArray, FloatArray, IntArray]
+
+
+def _work_buffers(n: int, p: int) -> WorkBuffers:
+    """Work arrays for N samples and exactly P poses, kept per thread within a memory budget
+    (contiguous exact sizes run ~20 % faster than slices of bigger ones, and solvers built
+    later, e.g. by a new terrain model, reuse them): the skewed sum buffer, whose padding is
+    -inf and never written, its band view and the column index."""
+    work: dict[tuple[int, int], WorkBuffers] | None = getattr(_local, "work", None)
+    if work is None:
+        work = _local.work = {}
+    got = work.get((n, p))
+    if got is None:
+        size = 8 * p * n * (2 * n - 1)
+        used: int = getattr(_local, "work_bytes", 0)
+        if used + size > _WORK_BYTES:
+            work.clear()
+            used = 0
+        skew = np.full((n, 2 * n - 1, p), -np.inf)
+        s0, s1, s2 = skew.strides
+        band = np.ndarray((n, n, p), np.float64, buffer=skew, strides=(s0 + s1, s1, s2))
+        got = (skew, band, np.arange(p))
+        work[(n, p)] = got
+        _local.work_bytes = used + size
+    return got
 
 
 def resting_pose(

@@ -116,6 +116,22 @@ def test_repeated_calls_and_pose_counts_do_not_interfere():
         assert np.array_equal(u, v)
 
 
+def test_many_poses_are_solved_in_chunks_with_the_same_answers():
+    """More poses than one pass takes (1 cm samples) give the one-at-a-time results (to
+    rounding: numpy's vector and scalar loops may differ in the last bit)."""
+    rng = np.random.default_rng(6)
+    x = track_sample_offsets(0.70, 0.01)
+    z = np.cumsum(rng.normal(0, 0.005, (2, x.size, 130)), axis=1)
+    s = RestingSolver(x, HW)
+    assert s._chunk < 130  # the chunked path really runs
+    many = s.solve_tracks(z)
+    for i in (0, 51, 52, 53, 129):
+        one = s.solve_tracks(z[:, :, i : i + 1])
+        assert many.z_m[i] == pytest.approx(one.z_m[0], abs=1e-14)
+        assert many.roll_rad[i] == pytest.approx(one.roll_rad[0], abs=1e-14)
+    assert many.pitch_rad.shape == (130,)
+
+
 def test_plane_and_unknown():
     """A tilted plane gives its exact angles; a NaN height makes that pose unknown only."""
     x = X_SIM
