@@ -11,6 +11,7 @@ from mas.inclinometer.config import InclinometerConfig
 from mas.motors.config import MotorsConfig
 from mas.perception.laser_line import LaserLineConfig
 from mas.perception.sensor_head import SensorHeadConfig
+from mas.safety.config import EnvelopeConfig
 from mas.terrain.config import TerrainConfig
 from mas.terrain.mapping import check_fits
 from vehicle import VehicleParams
@@ -71,6 +72,7 @@ class MasConfig:
     camera: CameraConfig = field(default_factory=CameraConfig)
     laser_line: LaserLineConfig = field(default_factory=LaserLineConfig)
     sensor_head: SensorHeadConfig = field(default_factory=SensorHeadConfig)
+    envelope: EnvelopeConfig = field(default_factory=EnvelopeConfig)
 
     def __post_init__(self) -> None:
         check_fits(self.vehicle, self.terrain)  # the corridor must fit the terrain window

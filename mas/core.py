@@ -24,6 +24,7 @@ from mas.config import MasConfig
 from mas.motors.kinematics import TwistLimiter
 from mas.perception.geometry import SensorHead
 from mas.perception.laser_line import LaserLineExtractor
+from mas.safety import SafetyEnvelope
 from mas.terrain import FullTerrainModel, PaperTerrainModel, SensorHealth
 from protocol.config import LinkConfig
 from protocol.events import Address, Connected, ConnectionLost, MessageReceived
@@ -31,6 +32,7 @@ from protocol.link import Link
 from protocol.messages import (
     Command,
     CommandFlag,
+    Envelope,
     EStop,
     FaultFlag,
     SupervisorMode,
@@ -75,6 +77,7 @@ class MasCore:
         psk: bytes,
         *,
         random_bytes: Callable[[int], bytes] = os.urandom,
+        envelope: bool = True,
     ) -> None:
         self.cfg = cfg
         self.params = cfg.vehicle
@@ -110,6 +113,9 @@ class MasCore:
             None  # watchdog trip awaiting its first decreasing output
         )
         self._last_out = (0.0, 0.0)
+        # The robot-side envelope (issue 9, mas.safety): off only with `mas run --unsafe`.
+        self.envelope_enabled = envelope
+        self.safety = SafetyEnvelope(self.params, cfg.envelope)
 
     # --- link ---------------------------------------------------------------------------------
 
@@ -212,6 +218,10 @@ class MasCore:
             now, points, v, w, roll, pitch, camera=camera, inclinometer=imu
         )
         self.full_prediction = full_pred
+        if self.envelope_enabled:
+            trip = self.safety.sense(now, full_pred, v, att, self.cg_height_m)
+            if trip is not None:
+                self.local_fault(trip.text, now)
         paper = self._force_paper or self.mode is SupervisorMode.PAPER
         self._prediction = paper_pred if paper else full_pred
         self._frame_t = s.frame_t_s if s.frame_t_s is not None else now
@@ -248,6 +258,7 @@ class MasCore:
         self._cycle += 1
         s = self._sensors
         roll, pitch = self._attitude
+        envelope = self._envelope_report()  # sets FaultFlag.ENVELOPE_ACTIVE for this packet
         msg = Telemetry(
             cycle=self._cycle,
             mas_time_s=max(0.0, now),
@@ -259,8 +270,28 @@ class MasCore:
             ta_ms=min(ta_ms, 60_000.0),
             cg_height_m=self.cg_height_m,
             terrain=self._prediction,
+            envelope=envelope,
         )
         return self.link.send(msg, now)
+
+    @property
+    def unsafe(self) -> bool:
+        """The envelope is off (`mas run --unsafe`): the daemon warns every cycle."""
+        return not self.envelope_enabled
+
+    def _envelope_report(self) -> Envelope:
+        """This packet's Telemetry.envelope (and FaultFlag.ENVELOPE_ACTIVE) since the last one."""
+        if not self.envelope_enabled:
+            return Envelope()
+        rep = self.safety.take_cycle_report()
+        st = self.safety.stats
+        self.stats.envelope_interventions = st.interventions
+        self.stats.envelope_active_s = st.active_s
+        if not rep.active:
+            self._faults &= ~FaultFlag.ENVELOPE_ACTIVE
+            return Envelope()
+        self._faults |= FaultFlag.ENVELOPE_ACTIVE
+        return Envelope(int(rep.reason), rep.v_mps, rep.omega_rad_s)
 
     # --- motors -------------------------------------------------------------------------------
 
@@ -279,8 +310,16 @@ class MasCore:
         out = self.gate.output(now)
         if self.gate.watchdog_trips != trips and self.gate.last_accepted_t is not None:
             self._trip_pending = self.gate.last_accepted_t
+        v_t, w_t = out.v_mps, out.omega_rad_s
         decel = self.stop_decel_mps2() if out.stopping else None
-        v, w = self.limiter.step(out.v_mps, out.omega_rad_s, dt_s, decel)
+        if self.envelope_enabled:
+            # the envelope bounds the target the ramp drives to, and the ramp's rates
+            if out.stopping:
+                self.safety.idle()
+            else:
+                c = self.safety.motor(now, dt_s, v_t, w_t, self.limiter.v_mps)
+                v_t, w_t, decel = c.v_mps, c.omega_rad_s, c.decel_mps2
+        v, w = self.limiter.step(v_t, w_t, dt_s, decel)
         if self._trip_pending is not None and (abs(v) < abs(self._last_out[0]) or v == 0.0):
             self.stats.watchdog_latency_ms.append((now - self._trip_pending) * 1e3)
             self._trip_pending = None

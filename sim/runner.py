@@ -122,7 +122,7 @@ def run_scenario(scenario: Scenario, opts: RunOptions | None = None) -> RunResul
     opts = opts or RunOptions()
     mas_cfg, rcs_cfg = configs(scenario, opts)
     rng = random.Random(scenario.seed)
-    mas = MasCore(mas_cfg, _PSK, random_bytes=rng.randbytes)
+    mas = MasCore(mas_cfg, _PSK, random_bytes=rng.randbytes, envelope=opts.envelope)
     rcs = RcsCore(
         rcs_cfg, _PSK, MAS_ADDR, mode=opts.supervisor, random_bytes=rng.randbytes, start_armed=True
     )
@@ -204,8 +204,22 @@ def run_scenario(scenario: Scenario, opts: RunOptions | None = None) -> RunResul
         commands_accepted=mas.gate.accepted,
         watchdog_trips=mas.gate.watchdog_trips,
         link=link,
+        **envelope_report(mas),
     )
     return RunResult(report, record, outcome, mas, rcs)
+
+
+def envelope_report(mas: MasCore) -> dict[str, Any]:
+    """The robot-side envelope's report fields (zero / null while it is off)."""
+    st = mas.safety.stats
+    trip = mas.safety.tripped if mas.envelope_enabled else None
+    return {
+        "envelope_interventions": mas.stats.envelope_interventions,
+        "envelope_active_s": round(mas.stats.envelope_active_s, 6),
+        "envelope_episodes": st.episodes,
+        "envelope_reasons": dict(sorted(st.by_reason.items())),
+        "envelope_cutoff": trip.reason.label if trip is not None else None,
+    }
 
 
 def _intent(world: SimWorld) -> Intent:
