@@ -115,7 +115,9 @@ class MasCore:
         self._last_out = (0.0, 0.0)
         # The robot-side envelope (issue 9, mas.safety): off only with `mas run --unsafe`.
         self.envelope_enabled = envelope
-        self.safety = SafetyEnvelope(self.params, cfg.envelope)
+        self.safety = SafetyEnvelope(
+            self.params, cfg.envelope, age_step_s=cfg.link.cycle_period_s / 2
+        )
 
     # --- link ---------------------------------------------------------------------------------
 

@@ -92,7 +92,8 @@ class EnvelopeConfig:
         metadata={
             "gt": 0,
             "le": 2,
-            "help": "bound to motion: grace_s + one motor period + the motors' own lag",
+            "help": "from crossing a bound to braking at the motors: grace_s plus the motors' "
+            "own response (about 0.05 s)",
         },
     )
     stop_margin_m: float = field(
@@ -128,7 +129,7 @@ class EnvelopeConfig:
         },
     )
     grace_s: float = field(
-        default=0.1,
+        default=0.15,
         metadata={
             "ge": 0,
             "le": 1,

@@ -30,6 +30,7 @@ from vehicle.params import VehicleParams
 from vehicle.prediction import SampleFlag, TerrainPrediction
 
 _NEVER_S = 1e6  # age of "no prediction yet": far beyond stale
+_EPS_V = 1e-3  # as vehicle.limits: the intended direction is reverse below -1 mm/s
 
 
 @dataclass
@@ -55,7 +56,13 @@ _QUIET = CycleReport(False, EnvelopeReason.NONE, 0.0, 0.0)
 
 
 class SafetyEnvelope:
-    def __init__(self, params: VehicleParams, cfg: EnvelopeConfig | None = None) -> None:
+    def __init__(
+        self,
+        params: VehicleParams,
+        cfg: EnvelopeConfig | None = None,
+        *,
+        age_step_s: float = 0.05,
+    ) -> None:
         self.params = params
         self.cfg = cfg or EnvelopeConfig()
         self._opts = self.cfg.limit_options()
@@ -71,6 +78,8 @@ class SafetyEnvelope:
         self._att = (0.0, 0.0)
         self._in_episode = False
         self._cycle: CycleReport = _QUIET
+        self._age_step_s = age_step_s
+        self._cache: dict[tuple[bool, bool, int], Limits] = {}
 
     @property
     def tripped(self) -> Trip | None:
@@ -97,6 +106,7 @@ class SafetyEnvelope:
             self._p_h = self.params.with_cg_height(cg_height_m)
         self._pred = prediction
         self._sense_t = now
+        self._cache.clear()
         self._v = v_mps if math.isfinite(v_mps) else 0.0
         att = _compensated(prediction, attitude)
         if att is None:
@@ -120,21 +130,34 @@ class SafetyEnvelope:
 
     # --- per motor step -------------------------------------------------------------------------
 
-    def state(self, now: float, v_intended_mps: float) -> MotionState:
-        """The motion state for the bounds at ``now``: the last prediction's, aged to now."""
-        age = _NEVER_S if self._sense_t is None else max(0.0, now - self._sense_t)
-        roll, pitch = self._att
-        return MotionState(self._v, roll, pitch, v_intended_mps, age)
-
     def bounds(self, now: float, v_intended_mps: float, *, stock: bool = False) -> Limits:
-        """The envelope's limits at ``now`` (``stock``: with the RCS supervisor's defaults)."""
-        opts = self._stock if stock else self._opts
-        return envelope(self._p_h, self._pred, self.state(now, v_intended_mps), opts)
+        """The envelope's limits for a motor step at ``now`` (``stock``: with the RCS
+        supervisor's default options, the second analysis).
+
+        The prediction is aged to the end of the current age slot (``age_step_s``, half a
+        cycle by default: the step at the sense itself is aged 0, (0, q] is aged q, (q, 2q]
+        2q, ...), so one computation covers every motor step in the slot, conservatively by at
+        most one slot; the bounds depend on the intended speed only through its
+        direction. Cached per cycle, slot, direction and analysis.
+        """
+        reverse = v_intended_mps < -_EPS_V
+        if self._sense_t is None:
+            slot, age = -1, _NEVER_S
+        else:
+            slot = max(0, math.ceil((now - self._sense_t) / self._age_step_s - 1e-9))
+            age = slot * self._age_step_s
+        key = (stock, reverse, slot)
+        lim = self._cache.get(key)
+        if lim is None:
+            roll, pitch = self._att
+            state = MotionState(self._v, roll, pitch, v_intended_mps, age)
+            lim = envelope(self._p_h, self._pred, state, self._stock if stock else self._opts)
+            self._cache[key] = lim
+        return lim
 
     def motor(self, now: float, dt_s: float, v_cmd: float, w_cmd: float, v_out: float) -> Clamp:
         """Clamp the gate's command for a ramp whose output is ``v_out`` now."""
-        state = self.state(now, v_cmd)
-        lim = envelope(self._p_h, self._pred, state, self._opts)
+        lim = self.bounds(now, v_cmd)
         self.limits = lim
         c = self.clamp.apply(
             self._p_h,
@@ -143,7 +166,7 @@ class SafetyEnvelope:
             v_cmd,
             w_cmd,
             v_out,
-            lambda: envelope(self._p_h, self._pred, state, self._stock),
+            lambda: self.bounds(now, v_cmd, stock=True),
         )
         st = self.stats
         if c.changed:

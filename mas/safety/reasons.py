@@ -30,9 +30,10 @@ class EnvelopeReason(IntEnum):
 
     @property
     def label(self) -> str:
-        return self.name.lower()
+        return _LABELS[self]
 
 
+_LABELS = {r: r.name.lower() for r in EnvelopeReason}
 _CONSTRAINT = {
     Constraint.FREE: EnvelopeReason.VEHICLE_LIMIT,
     Constraint.HOLD: EnvelopeReason.HOLD,
