@@ -73,6 +73,12 @@ CORE_MODULES = [
     "mas.perception.triangulation",
     "mas.perception.calibration",
     "mas.calibrate.toml_writer",
+    "mas.safety",
+    "mas.safety.config",
+    "mas.safety.reasons",
+    "mas.safety.clamp",
+    "mas.safety.cutoff",
+    "mas.safety.guard",
 ]
 FORBIDDEN = ["asyncio", "socket", "serial", "cv2", "evdev", "selectors"]
 

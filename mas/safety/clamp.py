@@ -72,10 +72,13 @@ class CommandClamp:
         self._min_brake = cfg.min_brake_mps2
         self._hi_curve: float | None = None  # braking curves while the command is out of bounds
         self._lo_curve: float | None = None
+        # rate budget: (ceiling, floor) on |v| for speeding up / slowing down
+        self._budget = (math.inf, -math.inf)
 
     def reset(self) -> None:
         """No command to clamp (the gate is stopping): forget the braking curves."""
         self._hi_curve = self._lo_curve = None
+        self._budget = (math.inf, -math.inf)
 
     def apply(  # noqa: PLR0917 (one positional per input)
         self,
@@ -100,21 +103,22 @@ class CommandClamp:
         v_changed = abs(v_t - v_cmd) > CHANGE_V_MPS
         w_changed = abs(w_t - w_cmd) > CHANGE_OMEGA_RAD_S
         a_c = p.a_c_mps2
-        if alternative is not None and (
-            v_changed or w_changed or _rate_binds(rates, a_c, dt_s, v_t, v_out)
-        ):
+        ramped, budget = self._ramp(rates, a_c, dt_s, v_t, w_t, v_out)
+        if alternative is not None and (v_changed or w_changed or ramped.changed):
             alt = alternative()
-            if alt.v_lb_mps <= v_cmd <= alt.v_ub_mps and (
-                alt.omega_lb_rad_s <= w_cmd <= alt.omega_ub_rad_s
+            w_tol = self._w_tol + CHANGE_OMEGA_RAD_S
+            if alt.v_lb_mps - CHANGE_V_MPS <= v_cmd <= alt.v_ub_mps + CHANGE_V_MPS and (
+                alt.omega_lb_rad_s - w_tol <= w_cmd <= alt.omega_ub_rad_s + w_tol
             ):
                 self._hi_curve = self._lo_curve = None  # inside: no episode
-                return self._ramp(self._rates(p, alt, v_cmd, v_out), a_c, dt_s, v_cmd, w_cmd, v_out)
-        self._hi_curve, self._lo_curve = hi_c, lo_c
+                alt_rates = self._rates(p, alt, v_cmd, v_out)
+                out, self._budget = self._ramp(alt_rates, a_c, dt_s, v_cmd, w_cmd, v_out)
+                return out
+        self._hi_curve, self._lo_curve, self._budget = hi_c, lo_c, budget
         if v_changed or w_changed:
             why = v_why if v_changed else w_why
-            target = self._ramp(rates, a_c, dt_s, v_t, w_t, v_out).v_mps
-            return Clamp(target, w_t, rates.brake, why, True, v_t, w_t)
-        return self._ramp(rates, a_c, dt_s, v_t, w_t, v_out)
+            return Clamp(ramped.v_mps, w_t, rates.brake, why, True, v_t, w_t)
+        return ramped
 
     # --- pieces ---------------------------------------------------------------------------------
 
@@ -177,30 +181,34 @@ class CommandClamp:
 
     def _ramp(  # noqa: PLR0917
         self, rates: _Rates, a_c: float, dt_s: float, v_t: float, w_t: float, v_out: float
-    ) -> Clamp:
-        """The rates on a target the bounds let through: accelerate no faster than ``accel``
-        (as a target one step ahead), brake no faster than ``brake`` (the ramp's decel)."""
+    ) -> tuple[Clamp, tuple[float, float]]:
+        """The rates on a target the bounds let through, and the new rate budget.
+
+        Speeding up: the ramp runs at a_c, but |v| may not exceed a ceiling that rises at the
+        allowed acceleration and never lies more than ``accel * grace_s`` above the output, so
+        the RCS's half-cycle steps pass while a sustained demand is held to ``accel``. Slowing
+        down: the ramp brakes at the allowed rate, strictly (hard braking downhill is the
+        pitch-forward turnover); a command below a floor that falls at that rate from
+        ``brake * grace_s`` under the output is flagged as changed.
+        """
         accel, brake = rates
-        lag = a_c * self._grace + CHANGE_V_MPS
+        speed = abs(v_out)
+        up_prev, down_prev = self._budget
+        grace = self._grace
+        up = min(up_prev + accel * dt_s, speed + accel * grace)
+        down = max(down_prev - brake * dt_s, speed - brake * grace)
+        budget = (max(up, speed), min(down, speed))
         if v_t > v_out >= 0.0 or v_t < v_out <= 0.0:  # speeding up
-            gap = abs(v_t - v_out)
-            step = accel * dt_s
-            if gap > step and accel < a_c:
-                target = v_out + math.copysign(step, v_t - v_out)
-                if gap > lag:
-                    return Clamp(target, w_t, brake, EnvelopeReason.ACCEL_PITCH, True, target, w_t)
-                return Clamp(target, w_t, brake, _NONE, False, target, w_t)
-        elif brake < a_c and v_out != 0.0:  # slowing down (or reversing: to zero first)
-            goal = v_t if v_t * v_out > 0.0 else 0.0
-            gap = abs(v_out - goal)
-            if gap > lag:
-                held = v_out - math.copysign(min(gap, brake * dt_s), v_out)
-                return Clamp(v_t, w_t, brake, EnvelopeReason.BRAKE_PITCH, True, held, w_t)
-        return Clamp(v_t, w_t, brake, _NONE, False, v_t, w_t)
-
-
-def _rate_binds(rates: _Rates, a_c: float, dt_s: float, v_t: float, v_out: float) -> bool:
-    """Whether the rates hold the ramp back this step (compared with a plain a_c ramp)."""
-    if v_t > v_out >= 0.0 or v_t < v_out <= 0.0:
-        return rates.accel < a_c and abs(v_t - v_out) > rates.accel * dt_s
-    return rates.brake < a_c and v_out != 0.0 and abs(v_out - v_t) > rates.brake * dt_s
+            ceiling = budget[0]
+            if abs(v_t) > ceiling and accel < a_c:
+                target = math.copysign(ceiling, v_t)
+                changed = abs(v_t) - ceiling > CHANGE_V_MPS
+                why = EnvelopeReason.ACCEL_PITCH if changed else _NONE
+                return Clamp(target, w_t, brake, why, changed, target, w_t), budget
+        elif v_out != 0.0 and brake < a_c:  # slowing down (or reversing: to zero first)
+            goal = abs(v_t) if v_t * v_out > 0.0 else 0.0
+            if budget[1] - goal > CHANGE_V_MPS:
+                held = v_out - math.copysign(min(speed - goal, brake * dt_s), v_out)
+                why = EnvelopeReason.BRAKE_PITCH
+                return Clamp(v_t, w_t, brake, why, True, held, w_t), budget
+        return Clamp(v_t, w_t, brake, _NONE, False, v_t, w_t), budget

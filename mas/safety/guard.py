@@ -27,7 +27,7 @@ from mas.safety.cutoff import AttitudeCutoff, Trip
 from mas.safety.reasons import EnvelopeReason
 from vehicle.limits import LimitOptions, Limits, MotionState, envelope
 from vehicle.params import VehicleParams
-from vehicle.prediction import SampleFlag, TerrainPrediction
+from vehicle.prediction import SampleFlag, TerrainPrediction, TerrainStatus
 
 _NEVER_S = 1e6  # age of "no prediction yet": far beyond stale
 _EPS_V = 1e-3  # as vehicle.limits: the intended direction is reverse below -1 mm/s
@@ -72,7 +72,8 @@ class SafetyEnvelope:
         self.stats = EnvelopeStats()
         self.limits: Limits | None = None  # the last motor step's bounds
         self._p_h = params
-        self._pred = TerrainPrediction.unknown()
+        # before the first cycle there is no prediction at all: no motion (as a sensor fault)
+        self._pred = TerrainPrediction.unknown(TerrainStatus.FAULT)
         self._sense_t: float | None = None
         self._v = 0.0
         self._att = (0.0, 0.0)
