@@ -7,6 +7,11 @@ Per cycle the owner calls :meth:`MasCore.sense` with the newest sensor values, t
 moment). Independently, at the motor rate, :meth:`MasCore.motor_output` gives the (v, omega) the
 tracks may follow now: the newest accepted command under the a_c ramp, or a pitch-safe
 controlled stop when the gate is latched (watchdog, e-stop, link loss, local fault).
+
+Between the gate and the ramp the robot-side safety envelope (mas.safety, docs/envelope.md)
+clamps every command to bounds computed from the MAS's own ``full`` prediction; its cut-off
+latches a local fault. It is off only with ``MasCore(..., envelope=False)`` (``mas run
+--unsafe``), and then ``unsafe`` is True.
 """
 
 from __future__ import annotations

@@ -161,7 +161,29 @@ class Echo:
 class Envelope:
     """The robot-side safety envelope's intervention: why it changed the command, and to what.
 
-    ``reason`` 0 means no intervention; 1..255 are defined by the envelope (mas.safety).
+    Sent in every Telemetry; ``FaultFlag.ENVELOPE_ACTIVE`` is set when the envelope changed the
+    command at least once since the previous packet (``reason``, ``v_mps`` and ``omega_rad_s``
+    are then the last changed motor step's), or while its cut-off is latched.
+    ``reason`` (mas.safety.EnvelopeReason; docs/envelope.md; never renumbered, only added to):
+
+    - 0 none: no intervention;
+    - 1 hazard_static: stopping before terrain where standing still tips over;
+    - 2 hazard_pitch: stopping before Table 2 "stop" terrain (cannot brake there);
+    - 3 hazard_roll: stopping before Table 3 C1/C2 terrain;
+    - 4 hold: Table 2 potential CW nearby, no acceleration;
+    - 5 turn: omega beyond a sample's eq 29 bound (Table 3 B1/B2);
+    - 6 unknown_terrain: stopping before terrain never sensed;
+    - 7 crawl: the terrain prediction is unknown or stale;
+    - 8 reverse_cap: reversing faster than the known terrain behind allows;
+    - 9 terrain_fault: a sensor fault, no motion;
+    - 10 vehicle_limit: beyond v_max / v_rev_max / omega_max;
+    - 11 accel_pitch: acceleration held to the pitch bound;
+    - 12 brake_pitch: braking held to the pitch bound (a gentler stop than commanded);
+    - 20 cutoff_static, 21 cutoff_rate: the measured attitude is past a static limit, or its
+      rate shows tip onset: motors stopped, latched as a local fault (v and omega 0).
+
+    ``v_mps`` / ``omega_rad_s``: the command as the envelope let it through (the clamped target;
+    for 11 and 12 the speed the motors are held at).
     """
 
     reason: int = _uint(255)

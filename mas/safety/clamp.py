@@ -12,11 +12,13 @@ tracks towards; this module bounds that target and the ramp's rates with one
   command that hops in and out cannot restart it to creep upwards. An unsupervised command that
   holds its speed is braked ``grace_s`` after crossing the bound (``latency_s`` covers it);
 - turn rate: omega in [omega_lb, omega_ub] (widened by ``omega_tolerance_dps``);
-- rates: |v| grows at most at the terrain's allowed acceleration and falls at most at its
-  allowed braking (the pitch bounds of the terrain underfoot: Limits.accel_lb/ub), so neither
-  the operator's stop nor the envelope's own braking pitches the robot over. They always apply;
-  they count as a change once the motors lag the command by more than ``a_c * grace_s`` (what
-  any command ramped at a_c may lag by).
+- rates (the pitch bounds of the terrain underfoot: Limits.accel_lb/ub): speeding up, |v| may
+  not exceed a ceiling that rises at the allowed acceleration and never lies more than
+  ``accel * grace_s`` above the output (the RCS's steps pass; a sustained demand is held to
+  the bound); slowing down, the ramp brakes at the allowed rate strictly, so neither the
+  operator's stop nor the envelope's own braking pitches the robot over downhill, and a
+  command below a floor falling at that rate from ``brake * grace_s`` under the output counts
+  as changed.
 
 A command that the stock ``full`` analysis of the same data (the RCS supervisor's default
 options, ``alternative``) allows is not changed: that analysis's bounds and rates apply to it.
@@ -26,7 +28,7 @@ acceleration than the looser analysis. A command is accepted when one complete a
 it, never by mixing the bounds of two.
 
 "Changed" (an intervention) means the target differs from the command by more than 1e-3 m/s or
-0.1 deg/s, or a rate limit holds the motors that far behind as above.
+0.1 deg/s, or the command is beyond the rate ceiling / floor by more than 1e-3 m/s.
 """
 
 from __future__ import annotations
