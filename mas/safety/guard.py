@@ -25,7 +25,7 @@ from mas.safety.clamp import Clamp, CommandClamp
 from mas.safety.config import EnvelopeConfig
 from mas.safety.cutoff import AttitudeCutoff, Trip
 from mas.safety.reasons import EnvelopeReason
-from vehicle.limits import LimitOptions, Limits, MotionState, envelope
+from vehicle.limits import Constraint, LimitOptions, Limits, MotionState, Reason, envelope
 from vehicle.params import VehicleParams
 from vehicle.prediction import SampleFlag, TerrainPrediction, TerrainStatus
 
@@ -105,7 +105,7 @@ class SafetyEnvelope:
         """
         if cg_height_m != self._p_h.cg_height_m:
             self._p_h = self.params.with_cg_height(cg_height_m)
-        self._pred = prediction
+        self._pred = prediction if _finite(prediction) else _GARBAGE
         self._sense_t = now
         self._cache.clear()
         self._v = v_mps if math.isfinite(v_mps) else 0.0
@@ -159,6 +159,8 @@ class SafetyEnvelope:
     def motor(self, now: float, dt_s: float, v_cmd: float, w_cmd: float, v_out: float) -> Clamp:
         """Clamp the gate's command for a ramp whose output is ``v_out`` now."""
         lim = self.bounds(now, v_cmd)
+        if not _finite_limits(lim):  # never let a NaN bound wave a command through
+            lim = _stop_limits(self._p_h.a_c_mps2)
         self.limits = lim
         c = self.clamp.apply(
             self._p_h,
@@ -185,6 +187,25 @@ class SafetyEnvelope:
         """The gate passes no command (stopped or stopping): nothing to clamp."""
         self.clamp.reset()
         self._in_episode = False
+
+
+_GARBAGE = TerrainPrediction.unknown(TerrainStatus.FAULT)  # a prediction with non-finite values
+
+
+def _finite(p: TerrainPrediction) -> bool:
+    return all(
+        math.isfinite(x) for x in (p.unknown_distance_m, p.sensed_distance_m, p.known_behind_m)
+    ) and all(s.is_finite() for s in p.samples)
+
+
+def _finite_limits(lim: Limits) -> bool:
+    return all(math.isfinite(x) for x in lim[:6])
+
+
+def _stop_limits(a_c: float) -> Limits:
+    """Stop, no turning, braking at a_c (as vehicle.limits does for a terrain fault)."""
+    fault = Reason(Constraint.TERRAIN_FAULT)
+    return Limits(0.0, 0.0, 0.0, 0.0, -a_c, a_c, fault, fault, fault, fault)
 
 
 def _compensated(

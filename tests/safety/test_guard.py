@@ -111,3 +111,33 @@ def test_live_cg_height_changes_the_bounds():
     low.sense(0.0, pred, 0.5, (0.0, 0.0), 0.4)
     high.sense(0.0, pred, 0.5, (0.0, 0.0), 0.9)
     assert high.bounds(0.0, 0.5).v_ub_mps < low.bounds(0.0, 0.5).v_ub_mps
+
+
+def test_non_finite_prediction_allows_no_motion():
+    """A prediction carrying NaN (a broken terrain model) is treated as a fault: stop."""
+    env = SafetyEnvelope(P)
+    bad = TerrainPrediction(
+        TerrainStatus.OK,
+        (TerrainSample(0.0, 0.0, 0.0, SampleFlag.CURRENT), TerrainSample(0.5, math.nan, 0.0)),
+        1.3,
+        1.3,
+        0.5,
+    )
+    env.sense(0.0, bad, 0.5, (0.0, 0.0), 0.7)
+    for k in range(30):
+        c = env.motor(0.02 * k, 0.02, 0.5, 0.2, 0.5)
+    assert env.limits is not None and env.limits.v_ub_mps == 0.0
+    assert c.changed and c.v_mps < 0.5 and c.reason is EnvelopeReason.TERRAIN_FAULT
+
+
+def test_nan_bounds_never_pass_a_command(monkeypatch):
+    """If the shared bounds ever came out NaN, the command is braked to a stop, not passed."""
+    import mas.safety.guard as guard
+
+    env = envelope_at(hazard_m=5.0)
+    nan_lim = env.bounds(0.0, 0.5)._replace(v_ub_mps=math.nan)
+    monkeypatch.setattr(guard, "envelope", lambda *a: nan_lim)
+    env.sense(0.1, prediction(hazard_m=5.0), 0.5, (0.0, 0.0), 0.7)
+    for k in range(20):
+        c = env.motor(0.1 + 0.02 * k, 0.02, 0.5, 0.3, 0.5)
+    assert c.changed and c.v_mps < 0.5 and c.omega_rad_s == 0.0
