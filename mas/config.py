@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from common.config import load_config
+from mas.calibrate.sync_config import SensorSyncConfig
 from mas.camera.config import CameraConfig
 from mas.inclinometer.config import InclinometerConfig
 from mas.motors.config import MotorsConfig
@@ -71,6 +72,7 @@ class MasConfig:
     camera: CameraConfig = field(default_factory=CameraConfig)
     laser_line: LaserLineConfig = field(default_factory=LaserLineConfig)
     sensor_head: SensorHeadConfig = field(default_factory=SensorHeadConfig)
+    sensor_sync: SensorSyncConfig = field(default_factory=SensorSyncConfig)
 
     def __post_init__(self) -> None:
         check_fits(self.vehicle, self.terrain)  # the corridor must fit the terrain window

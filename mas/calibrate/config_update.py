@@ -12,7 +12,7 @@ from typing import Any
 
 from common.config import ConfigError, from_mapping, load_config, to_mapping
 from common.files import atomic_write_text
-from mas.calibrate.toml_writer import TomlWriteError, dumps_table, replace_section
+from mas.calibrate.toml_writer import TomlWriteError, dumps_table, replace_section, set_keys
 from mas.config import MasConfig
 from mas.perception.sensor_head import SensorHeadConfig
 
@@ -64,10 +64,36 @@ def write_update(update: ConfigUpdate) -> Path | None:
     return backup
 
 
-def format_changes(changes: list[tuple[str, Any, Any]]) -> list[str]:
+def format_changes(changes: list[tuple[str, Any, Any]], prefix: str = SECTION + ".") -> list[str]:
     if not changes:
         return ["  no change"]
-    return [f"  {SECTION}.{k}: {_show(a)} -> {_show(b)}" for k, a, b in changes]
+    return [f"  {prefix}{k}: {_show(a)} -> {_show(b)}" for k, a, b in changes]
+
+
+def plan_key_update(path: Path, table: str, values: dict[str, Any], command: str) -> ConfigUpdate:
+    """The new file text with scalar keys of ``[table]`` (dotted) set, validated, and what
+    changed (keys relative to ``table``). Every other line and comment is kept."""
+    old_text = path.read_text(encoding="utf-8") if path.exists() else None
+    old = to_mapping(current_config(path))
+    stamp = dt.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z")
+    prefix = f"# [{table}] written by `mas calibrate"
+    marker = f"{prefix} {command}` on {stamp}"
+    try:
+        new_text = set_keys(old_text or "", table, values, marker, prefix)
+        new_cfg = from_mapping(MasConfig, tomllib.loads(new_text), source=str(path))
+    except (TomlWriteError, ConfigError) as e:
+        raise ConfigError(
+            str(path), table, f"cannot write the calibration ({e})", "edit the file by hand"
+        ) from None
+    before, after = _section(old, table), _section(to_mapping(new_cfg), table)
+    changes = _diff(_flatten(before), _flatten(after))
+    return ConfigUpdate(path, old_text, new_text, changes)
+
+
+def _section(mapping: Any, table: str) -> Any:
+    for part in table.split("."):
+        mapping = mapping[part]
+    return mapping
 
 
 def _show(v: Any) -> str:

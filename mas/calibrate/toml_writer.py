@@ -169,3 +169,118 @@ def _check_only_section_changed(old: str, new: str, section: str) -> None:
             f"replacing [{section}] would change other settings; the file defines "
             f"{section} with dotted keys or an inline table: move it into [{section}] tables"
         )
+
+
+def _comment_start(rest: str) -> int:
+    """Index of the ``#`` starting a comment in ``rest`` (the text after ``key =``), or -1."""
+    quote: str | None = None
+    escaped = False
+    for i, ch in enumerate(rest):
+        if quote == '"':
+            if escaped:
+                escaped = False
+            elif ch == "\\":
+                escaped = True
+            elif ch == '"':
+                quote = None
+        elif quote == "'":
+            if ch == "'":
+                quote = None
+        elif ch in "\"'":
+            quote = ch
+        elif ch == "#":
+            return i
+    return -1
+
+
+def set_keys(
+    text: str,
+    table: str,
+    values: Mapping[str, Any],
+    marker: str = "",
+    marker_prefix: str = "",
+) -> str:
+    """``text`` with the scalar keys of table ``[table]`` (dotted, e.g. ``inclinometer.mount``)
+    set to ``values``, changing nothing else: every other line, and each edited line's trailing
+    comment, stay as they were. Missing keys are added after the table's last key; a missing
+    table is appended at the end. ``marker`` is written above the table header (earlier lines
+    starting with ``marker_prefix`` are dropped there). Raises TomlWriteError when the table is
+    written in a form this function cannot edit by lines (dotted keys, inline tables,
+    multi-line values), so the result would differ from the request.
+    """
+    path = _table_path(table)
+    lines = text.splitlines(keepends=True)
+    if lines and not lines[-1].endswith("\n"):
+        lines[-1] += "\n"
+    start = end = None
+    for i, line in enumerate(lines):
+        header = _HEADER.match(line) or _ARRAY_HEADER.match(line)
+        if header is None:
+            continue
+        if start is not None:
+            end = i
+            break
+        if _HEADER.match(line) and _table_path(header.group("name")) == path:
+            start = i
+    pending = dict(values)
+    if start is None:
+        block = [f"[{table}]\n"] + [
+            f"{format_key(k)} = {format_value(v)}\n" for k, v in pending.items()
+        ]
+        body = "".join(lines)
+        sep = "\n" if body.strip() else ""
+        result = body + sep + (marker + "\n" if marker else "") + "".join(block)
+    else:
+        end = len(lines) if end is None else end
+        last_key = start
+        for i in range(start + 1, end):
+            m = re.match(r"^(\s*)([A-Za-z0-9_-]+)(\s*=\s*)(.*?)(\r?\n)$", lines[i])
+            if m is None:
+                continue
+            last_key = i
+            key = m.group(2)
+            if key not in pending:
+                continue
+            rest = m.group(4)
+            hash_at = _comment_start(rest)
+            comment = ""
+            if hash_at >= 0:
+                value_part = rest[:hash_at]
+                gap = value_part[len(value_part.rstrip()) :]
+                comment = (gap or "  ") + rest[hash_at:]
+            new_value = format_value(pending.pop(key))
+            lines[i] = f"{m.group(1)}{key}{m.group(3)}{new_value}{comment}{m.group(5)}"
+        added = [f"{format_key(k)} = {format_value(v)}\n" for k, v in pending.items()]
+        lines[last_key + 1 : last_key + 1] = added
+        if marker:
+            prefix = (marker_prefix or marker).strip()
+            at = start
+            while at > 0 and prefix and lines[at - 1].strip().startswith(prefix):
+                del lines[at - 1]
+                at -= 1
+            lines.insert(at, marker + "\n")
+        result = "".join(lines)
+    _check_keys_set(text, result, path, values)
+    return result
+
+
+def _check_keys_set(old: str, new: str, path: list[str], values: Mapping[str, Any]) -> None:
+    try:
+        before = tomllib.loads(old) if old.strip() else {}
+        after = tomllib.loads(new)
+    except tomllib.TOMLDecodeError as e:
+        raise TomlWriteError(f"the edited config would not parse ({e})") from None
+    node: Any = before
+    for part in path:
+        if not isinstance(node, dict):
+            raise TomlWriteError(f"[{'.'.join(path)}] is not a table in this file")
+        node = node.setdefault(part, {})
+    if not isinstance(node, dict):
+        raise TomlWriteError(f"[{'.'.join(path)}] is not a table in this file")
+    node.update(values)
+    if before != after:
+        raise TomlWriteError(
+            f"setting keys of [{'.'.join(path)}] by lines would change other settings; the "
+            "file writes that table with dotted keys, an inline table or multi-line values: "
+            f"move it into a plain [{'.'.join(path)}] table"
+        )

@@ -1,7 +1,7 @@
-"""``mas calibrate WHAT``: calibrate the sensor head from images and write ``[sensor_head]``.
+"""``mas calibrate WHAT``: calibrate the sensor head, the inclinometer and their time offset,
+and check the result on flat ground (docs/calibration.md gives the order of the steps).
 
-Each WHAT is a module with ``add_arguments(parser)`` and ``run(args)`` registered below; a new
-calibration (a later issue adds ``extrinsics``, ``level`` and ``check``) is one more line.
+Each WHAT is a module with ``add_arguments(parser)`` and ``run(args)`` registered below.
 """
 
 from __future__ import annotations
@@ -15,6 +15,22 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "laser-plane": (
         "mas.calibrate.laser_plane_cmd",
         "the laser plane from line images on a flat floor or a board",
+    ),
+    "extrinsics": (
+        "mas.calibrate.extrinsics_cmd",
+        "the camera pose in {B} from a board lying on the floor at a measured place",
+    ),
+    "level": (
+        "mas.calibrate.level_cmd",
+        "the inclinometer's zero offsets and mount from readings in several poses",
+    ),
+    "time-offset": (
+        "mas.calibrate.time_offset_cmd",
+        "the camera-inclinometer time offset from a recorded drive (or by hand)",
+    ),
+    "check": (
+        "mas.calibrate.check_cmd",
+        "verify the calibration on a flat floor (predicted attitude, height residual)",
     ),
 }
 
