@@ -73,6 +73,10 @@ CORE_MODULES = [
     "mas.perception.triangulation",
     "mas.perception.calibration",
     "mas.calibrate.toml_writer",
+    "mas.calibrate.level",
+    "mas.calibrate.time_offset",
+    "mas.calibrate.flat_check",
+    "mas.calibrate.sync_config",
 ]
 FORBIDDEN = ["asyncio", "socket", "serial", "cv2", "evdev", "selectors"]
 

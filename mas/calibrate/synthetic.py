@@ -96,9 +96,10 @@ def head_on_floor(head: SensorHead, roll_rad: float, pitch_rad: float) -> Sensor
 
 
 def pitch_motion(seed: int, amplitude_deg: float = 0.5) -> Callable[[FloatArray], FloatArray]:
-    """An irregular body pitch theta(t) in radians: six sines between 0.3 and 2 Hz."""
+    """An irregular body pitch theta(t) in radians: six sines between 0.5 and 3 Hz (a robot
+    rocked on its tracks)."""
     rng = np.random.default_rng(seed)
-    freqs = rng.uniform(0.3, 2.0, 6)
+    freqs = rng.uniform(0.5, 3.0, 6)
     phases = rng.uniform(0.0, 2 * math.pi, 6)
     amps = rng.uniform(0.4, 1.2, 6) * amplitude_deg / 2
 

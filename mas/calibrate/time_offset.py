@@ -7,8 +7,8 @@ body's pitch, stamped with the frame's capture time, and the inclinometer gives 
 stamped with its own (later) time. The delay is the lag that best aligns the two: the maximum
 of their normalised cross-correlation.
 
-Both signals are high-passed first (a centred moving mean over ``highpass_s`` is subtracted),
-which removes what the two do not share: the floor's slope in the inclinometer, slow
+Both signals are high-passed alike at the frame times (what a smooth basis with
+``highpass_s`` resolution explains is removed), which removes what the two do not share: the floor's slope in the inclinometer, slow
 acceleration errors, a calibration bias in the line. Frames whose line is not straight across
 (an object or an edge in view: the line does not see flat floor) are skipped.
 
@@ -59,14 +59,34 @@ def line_pitch(points_b: FloatArray) -> float:
     return float(np.median(np.arctan2(pts[:, 2], pts[:, 0])))
 
 
-def highpass(t: FloatArray, x: FloatArray, window_s: float) -> FloatArray:
-    """x minus its centred moving mean over ``window_s`` (irregular sampling allowed)."""
-    csum = np.concatenate([[0.0], np.cumsum(x)])
-    lo = np.searchsorted(t, t - window_s / 2, side="left")
-    hi = np.searchsorted(t, t + window_s / 2, side="right")
-    mean = (csum[hi] - csum[lo]) / np.maximum(hi - lo, 1)
-    out: FloatArray = x - mean
+def smooth(t: FloatArray, x: FloatArray, sigma_s: float) -> FloatArray:
+    """A Gaussian-weighted local mean of x (irregular sampling allowed); symmetric, so it
+    shifts nothing in time."""
+    out = np.empty_like(x)
+    for lo in range(0, t.size, 512):
+        g = t[lo : lo + 512, None]
+        first = int(np.searchsorted(t, g[0, 0] - 4 * sigma_s))
+        last = int(np.searchsorted(t, g[-1, 0] + 4 * sigma_s))
+        w = np.exp(-0.5 * ((t[None, first:last] - g) / sigma_s) ** 2)
+        out[lo : lo + 512] = (w @ x[first:last]) / w.sum(axis=1)
     return out
+
+
+class _HighPass:
+    """Removes what a smooth basis (Gaussian bumps every half ``window_s``, and a constant)
+    explains at given sample times. The SAME operator is applied to the line's pitch and to the
+    inclinometer's interpolated at those times, so both are filtered exactly alike."""
+
+    def __init__(self, t: FloatArray, window_s: float) -> None:
+        step = window_s / 2
+        centres = np.arange(t[0], t[-1] + step, step)
+        basis = np.exp(-0.5 * ((t[:, None] - centres[None, :]) / step) ** 2)
+        self.basis = np.column_stack([np.ones_like(t), basis])
+        self.pinv = np.linalg.pinv(self.basis)
+
+    def __call__(self, x: FloatArray) -> FloatArray:
+        out: FloatArray = x - self.basis @ (self.pinv @ x)
+        return out
 
 
 @dataclass(frozen=True)
@@ -88,50 +108,57 @@ class DelayEstimate:
 
 
 def _correlation(
-    tf: FloatArray, xf: FloatArray, ti: FloatArray, xi: FloatArray, lags: FloatArray
+    tf: FloatArray,
+    a: FloatArray,
+    hp: _HighPass,
+    imu: tuple[FloatArray, FloatArray],
+    lags: FloatArray,
 ) -> FloatArray:
-    # normalised by the inclinometer's overall spread, not that of the interpolated values: the
-    # noise of interpolated samples depends on where between samples they fall, and a
-    # per-lag norm would favour lags that land mid-sample
-    out = np.full(lags.shape, np.nan)
-    spread_i = float(np.std(xi))
+    """Correlation of the high-passed line pitch ``a`` with the inclinometer at tf + lag."""
+    ti, xi = imu
+    out = np.empty(lags.shape)
+    na = math.sqrt(float(a @ a))
     for k, lag in enumerate(lags):
-        at = tf + lag
-        ok = (at >= ti[0]) & (at <= ti[-1])
-        if ok.sum() < 10:
-            continue
-        a = xf[ok] - xf[ok].mean()
-        b = np.interp(at[ok], ti, xi)
-        b = b - b.mean()
-        den = math.sqrt(float(a @ a) / a.size) * spread_i * a.size
-        out[k] = float(a @ b) / den if den > 0 else np.nan
+        b = hp(np.interp(tf + lag, ti, xi))
+        den = na * math.sqrt(float(b @ b))
+        out[k] = float(a @ b) / den if den > 0 else 0.0
     return out
 
 
 def _peak(
-    tf: FloatArray, xf: FloatArray, ti: FloatArray, xi: FloatArray, max_lag_s: float
+    tf: FloatArray,
+    xf: FloatArray,
+    ti: FloatArray,
+    xi: FloatArray,
+    *,
+    max_lag_s: float,
+    window_s: float,
 ) -> tuple[float, float, float | None]:
-    """(lag, correlation, second-best local maximum) by a coarse search and a fine refinement."""
+    """(lag, correlation, best other peak) by a coarse search and a fine refinement. ``tf``
+    must lie within the inclinometer record for every lag searched."""
+    hp = _HighPass(tf, window_s)
+    a = hp(xf)
     coarse = np.arange(-max_lag_s, max_lag_s + 1e-9, 0.005)
-    c = _correlation(tf, xf, ti, xi, coarse)
-    if not np.any(np.isfinite(c)):
-        return math.nan, math.nan, None
-    c0 = np.where(np.isfinite(c), c, -np.inf)
-    best = int(np.argmax(c0))
-    interior = (c0[1:-1] >= c0[:-2]) & (c0[1:-1] >= c0[2:])
-    maxima = [i + 1 for i in np.flatnonzero(interior) if abs(i + 1 - best) > 2]
-    second = max((float(c0[i]) for i in maxima), default=None)
+    c = _correlation(tf, a, hp, (ti, xi), coarse)
+    best = int(np.argmax(c))
+    interior = (c[1:-1] >= c[:-2]) & (c[1:-1] >= c[2:])
+    # another peak counts only if the curve dips between it and the best one (not a ripple)
+    second: float | None = None
+    for i in np.flatnonzero(interior) + 1:
+        lo, hi = sorted((int(i), best))
+        if i != best and float(np.min(c[lo : hi + 1])) < c[i] - AMBIGUITY_MARGIN:
+            second = float(c[i]) if second is None else max(second, float(c[i]))
     fine = np.arange(coarse[best] - 0.006, coarse[best] + 0.006 + 1e-9, 0.0005)
-    cf = _correlation(tf, xf, ti, xi, fine)
-    cf0 = np.where(np.isfinite(cf), cf, -np.inf)
-    j = int(np.argmax(cf0))
+    fine = fine[np.abs(fine) <= max_lag_s]
+    cf = _correlation(tf, a, hp, (ti, xi), fine)
+    j = int(np.argmax(cf))
     lag = float(fine[j])
-    if 0 < j < len(fine) - 1 and np.all(np.isfinite(cf[j - 1 : j + 2])):
+    if 0 < j < len(fine) - 1:
         y0, y1, y2 = cf[j - 1], cf[j], cf[j + 1]
         den = y0 - 2 * y1 + y2
         if den < 0:
             lag += 0.0005 * 0.5 * float(y0 - y2) / float(den)
-    return lag, float(cf0[j]), second
+    return lag, float(cf[j]), second
 
 
 def estimate_delay(
@@ -163,20 +190,20 @@ def estimate_delay(
         )
     if ti.size < 30:
         raise TimeOffsetError(f"only {ti.size} inclinometer samples in the recording (need 30)")
-    overlap = min(tf[-1], ti[-1]) - max(tf[0], ti[0])
-    if overlap < 4 * highpass_s:
+    # frames whose time plus any searched lag stays inside the inclinometer record
+    inside = (tf >= ti[0] + max_lag_s) & (tf <= ti[-1] - max_lag_s)
+    tf, xf = tf[inside], xf[inside]
+    span = float(tf[-1] - tf[0]) if tf.size else 0.0
+    if tf.size < 30 or span < 4 * highpass_s:
         raise TimeOffsetError(
-            f"the camera and inclinometer records overlap for {max(overlap, 0):.1f} s; record "
-            f"at least {4 * highpass_s:.0f} s"
+            f"the camera and inclinometer records overlap for {max(span, 0):.1f} s; record "
+            f"at least {4 * highpass_s + 2 * max_lag_s:.0f} s with both"
         )
-    xf = highpass(tf, xf, highpass_s)
-    xi = highpass(ti, xi, highpass_s)
-    # the moving mean is one-sided within half a window of either end: drop those samples
-    inner = (tf >= tf[0] + highpass_s / 2) & (tf <= tf[-1] - highpass_s / 2)
-    tf, xf = tf[inner], xf[inner]
-    inner = (ti >= ti[0] + highpass_s / 2) & (ti <= ti[-1] - highpass_s / 2)
-    ti, xi = ti[inner], xi[inner]
-    excitation = math.degrees(float(np.sqrt(np.mean(xf**2))))
+    # the inclinometer lightly smoothed (sigma two samples): its noise then interpolates
+    # alike wherever between samples a frame time falls
+    period = float(np.median(np.diff(ti)))
+    xi = smooth(ti, xi, 2 * period)
+    excitation = math.degrees(float(np.std(_HighPass(tf, highpass_s)(xf))))
     problems: list[str] = []
     if excitation < MIN_EXCITATION_DEG:
         problems.append(
@@ -184,18 +211,16 @@ def estimate_delay(
             "rock the robot on its tracks or drive its rear over boards while the laser sees "
             "flat floor"
         )
-    lag, corr, second = _peak(tf, xf, ti, xi, max_lag_s)
-    if not math.isfinite(lag):
-        raise TimeOffsetError("the camera and inclinometer records do not overlap in time")
+    lag, corr, second = _peak(tf, xf, ti, xi, max_lag_s=max_lag_s, window_s=highpass_s)
     seg_lags: list[float] = []
     for part in np.array_split(np.arange(tf.size), SEGMENTS):
-        if part.size < 10:
-            continue
         seg_t, seg_x = tf[part], xf[part]
-        if math.degrees(float(np.sqrt(np.mean(seg_x**2)))) < MIN_EXCITATION_DEG:
+        if part.size < 20 or seg_t[-1] - seg_t[0] < 2 * highpass_s:
             continue
-        s_lag, s_corr, _ = _peak(seg_t, seg_x, ti, xi, max_lag_s)
-        if math.isfinite(s_lag) and s_corr >= MIN_CORRELATION:
+        if math.degrees(float(np.std(_HighPass(seg_t, highpass_s)(seg_x)))) < MIN_EXCITATION_DEG:
+            continue
+        s_lag, s_corr, _ = _peak(seg_t, seg_x, ti, xi, max_lag_s=max_lag_s, window_s=highpass_s)
+        if s_corr >= MIN_CORRELATION:
             seg_lags.append(s_lag)
     if len(seg_lags) >= 2:
         uncertainty = float(np.std(seg_lags, ddof=1) / math.sqrt(len(seg_lags)))
