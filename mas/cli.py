@@ -10,7 +10,8 @@ from common.cli import dispatch
 COMMANDS: dict[str, tuple[str, str]] = {
     "motors": ("mas.commands.motors", "check the track motor controller (read-only)"),
     "laser-line": ("mas.commands.laser_line", "find the laser line in one image (rows, overlay)"),
-    "calibrate": ("mas.commands.calibrate", "calibrate the camera and laser from images"),
+    "calibrate": ("mas.commands.calibrate", "calibrate the camera, laser and inclinometer"),
+    "doctor": ("mas.commands.doctor", "check this robot's devices, files and timing (read-only)"),
 }
 
 

@@ -10,6 +10,7 @@ from common.cli import dispatch
 COMMANDS: dict[str, tuple[str, str]] = {
     "bounds": ("rcs.commands.bounds", "what-if: turnover bounds at one attitude and speed"),
     "keygen": ("rcs.commands.keygen", "write a new pre-shared link key file (mode 0600)"),
+    "doctor": ("rcs.commands.doctor", "check the joystick, key file and link to the MAS"),
 }
 
 
