@@ -19,11 +19,14 @@ from numpy.typing import NDArray
 
 from common.recorder import Recorder
 from mas.calibrate.extrinsics import Placement
+from mas.calibrate.level import min_rotation
 from mas.calibrate.targets import TargetSpec
 from mas.calibrate.time_offset import IMU_CHANNEL, LINE_CHANNEL
+from mas.inclinometer.attitude import DeviceAttitude
+from mas.inclinometer.mount import Mount, MountConfig
 from mas.perception.geometry import CV_TO_C, Extrinsics, SensorHead
 from mas.perception.synthetic import CheckerboardRenderer, LineStyle, floor_line_rows, render_line
-from vehicle.frames import FloatArray, rotation
+from vehicle.frames import FloatArray, roll_pitch_from_rotation, rotation
 
 
 def target_texture(spec: TargetSpec, px_per_square: int = 40) -> NDArray[np.uint8]:
@@ -188,14 +191,37 @@ def floor_frame(
     return render_line(rows, head.intrinsics.height_px, style or LineStyle(), rng)
 
 
-__all__ = [
-    "IMU_CHANNEL",
-    "LINE_CHANNEL",
-    "DriveTruth",
-    "FloorTargetRenderer",
-    "floor_frame",
-    "head_on_floor",
-    "pitch_motion",
-    "target_texture",
-    "write_pitching_drive",
-]
+def floor_pose(
+    slope_x_deg: float = 1.2, slope_y_deg: float = -0.8, heading_deg: float = 30.0
+) -> FloatArray:
+    """R_WB of a robot resting on a plane with these gradients (deg along world x, y)."""
+    n = np.array([math.tan(math.radians(slope_x_deg)), math.tan(math.radians(slope_y_deg)), 1.0])
+    n /= np.linalg.norm(n)
+    out: FloatArray = min_rotation(np.array([0.0, 0.0, 1.0]), n) @ rotation(
+        0.0, 0.0, math.radians(heading_deg)
+    )
+    return out
+
+
+def calibration_poses(base: FloatArray | None = None) -> dict[str, FloatArray]:
+    """The poses `mas calibrate level` asks for: level, nose-up (front on a 5 cm board),
+    left-up, and turned 180 deg about the floor's normal on the same spot."""
+    r = floor_pose() if base is None else base
+    return {
+        "level": r,
+        "nose-up": r @ rotation(0.0, math.radians(-4.1), 0.0),
+        "left-up": r @ rotation(math.radians(5.9), 0.0, 0.0),
+        "turned": r @ rotation(0.0, 0.0, math.pi),
+    }
+
+
+def euler(r_wb: FloatArray) -> tuple[float, float, float]:
+    """(roll, pitch, yaw) with rotation(roll, pitch, yaw) == r_wb."""
+    roll, pitch = roll_pitch_from_rotation(r_wb)
+    return roll, pitch, math.atan2(float(r_wb[1, 0]), float(r_wb[0, 0]))
+
+
+def device_reading(mount: MountConfig, r_wb: FloatArray) -> DeviceAttitude:
+    """What a device on ``mount`` (with its offsets as a bias) reports for a body at r_wb,
+    exactly as the emulator encodes it."""
+    return Mount(mount).to_device(*euler(r_wb))

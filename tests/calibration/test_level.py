@@ -228,3 +228,33 @@ def test_cli_with_a_missing_port_says_how_to_fix(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "does not exist" in err and "udev rule" in err and err.count("\n") == 1
     assert cfg.read_text() == BASE
+
+
+def test_interactive_prompts_between_poses(tmp_path, monkeypatch, capsys):
+    """Interactive: each pose is announced and waits for Enter; one port serves all poses."""
+    th = EmulatorThread()
+    poses = calibration_poses()
+    order = ["level", "nose-up", "left-up", "turned"]
+    current = {"att": euler(poses["level"])}
+    emu = InclinometerEmulator(lambda: current["att"], mount=Mount(TRUE_MOUNT), rate_hz=100)
+    th.call(emu.start())
+    prompts: list[str] = []
+
+    def enter(prompt: str = "") -> str:
+        current["att"] = euler(poses[order[len(prompts)]])  # the user moves the robot
+        prompts.append(prompt)
+        return ""
+
+    monkeypatch.setattr("builtins.input", enter)
+    cfg = tmp_path / "mas.toml"
+    cfg.write_text(BASE)
+    try:
+        args = ["calibrate", "level", "--config", str(cfg), "--port", emu.path, "--seconds", "0.3"]
+        assert main(args) == 0, capsys.readouterr().err
+    finally:
+        th.call(emu.stop())
+        th.close()
+    out = capsys.readouterr().out
+    assert len(prompts) == 4 and "[2/4] nose-up: Raise the FRONT" in out and "[4/4] turned" in out
+    mount = load_mas_config(cfg).inclinometer.mount
+    assert body_error_deg(mount, TRUE_MOUNT, TEST_ATTITUDES[1]) < 0.1

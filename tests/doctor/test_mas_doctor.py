@@ -199,3 +199,18 @@ def test_timing_measurement_runs_the_real_cycle():
     cfg = MasConfig()
     p50, p99 = measure_cycle(cfg, _rendered_frame(cfg), cycles=5)
     assert 0 < p50 <= p99
+
+
+def test_a_port_without_permission_names_the_group(tmp_path, monkeypatch):
+    """A serial node the user may not open: the dialout fix (root opens all, so access is faked)."""
+    from mas.commands.doctor_devices import device_node_problem
+
+    master, slave = os.openpty()
+    assert device_node_problem(os.ttyname(slave), "dialout", "inclinometer", "plug it in") is None
+    monkeypatch.setattr(os, "access", lambda path, mode: False)
+    r = device_node_problem(os.ttyname(slave), "dialout", "inclinometer", "plug it in")
+    os.close(master)
+    os.close(slave)
+    assert r is not None and not r.ok and "dialout" in r.fix and "not read-write" in r.detail
+    not_a_node = device_node_problem(str(tmp_path), "dialout", "x", "plug it in")
+    assert not_a_node is not None and not_a_node.detail.endswith("not a device node")
