@@ -296,3 +296,39 @@ def check_udev_rules(directories: Sequence[str] = UDEV_DIRS) -> CheckResult:
         shipped=DEPLOY_DIR / UDEV_RULES,
     )
     return result
+
+
+def device_users(path: str | Path, proc: str = "/proc") -> list[tuple[int, str]]:
+    """Other processes holding ``path`` open, as (pid, command line), like ``fuser``. Only
+    processes whose /proc entries this user may read are seen (all of them for root)."""
+    try:
+        target = os.path.realpath(path)
+    except OSError:
+        return []
+    found: list[tuple[int, str]] = []
+    try:
+        pids = [int(p) for p in os.listdir(proc) if p.isdigit()]
+    except OSError:
+        return []
+    for pid in pids:
+        if pid == os.getpid():
+            continue
+        fd_dir = Path(proc) / str(pid) / "fd"
+        try:
+            links = [os.readlink(fd_dir / fd) for fd in os.listdir(fd_dir)]
+        except OSError:
+            continue  # gone, or not ours to read
+        if target in links:
+            try:
+                raw = (Path(proc) / str(pid) / "cmdline").read_bytes()
+            except OSError:
+                raw = b""
+            cmd = " ".join(a.decode(errors="replace") for a in raw.split(b"\0") if a)
+            found.append((pid, cmd or "?"))
+    return found
+
+
+def is_mas(cmdline: str) -> bool:
+    """Whether a command line is the MAS daemon (``mas ...`` or ``python -m mas.cli``)."""
+    args = cmdline.split()
+    return any(Path(a).name == "mas" for a in args[:3]) or "mas.cli" in args[:4]

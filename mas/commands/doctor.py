@@ -14,6 +14,9 @@ Checks, each with a timeout and, when it fails, the concrete fix:
   (a rendered one without a camera) against T_s;
 - ``systemd_unit``: mas.service installed, its ExecStart present, enabled or not.
 
+A device another process holds open is not probed: held by the running MAS it passes with a
+note (probing would steal the daemon's bytes), held by anything else it fails.
+
 Exit status 0 when everything passes, 1 otherwise (2 for bad arguments).
 """
 

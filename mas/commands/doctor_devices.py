@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from common.doctor import CheckResult, failed, in_thread, passed
+from common.doctor import CheckResult, device_users, failed, in_thread, is_mas, passed
 from mas.config import MasConfig
 
 if TYPE_CHECKING:
@@ -47,7 +47,28 @@ def device_node_problem(path: str, group: str, what: str, fix_missing: str) -> C
     if not os.access(path, os.R_OK | os.W_OK):
         mode = stat.filemode(st.st_mode)
         return failed(what, f"{path} is {mode}, not read-write for this user", GROUP_FIX[group])
-    return None
+    return in_use(path, what)
+
+
+def in_use(path: str, what: str) -> CheckResult | None:
+    """A result instead of a probe when another process has the device open: probing a port
+    the running MAS reads would steal its bytes (and its samples) for a moment."""
+    users = device_users(path)
+    if not users:
+        return None
+    pid, cmd = users[0]
+    if is_mas(cmd):
+        return passed(
+            what,
+            f"{path} is in use by the running MAS (pid {pid}); not probed, so it stays "
+            "undisturbed (stop the MAS to check the device itself)",
+        )
+    return failed(
+        what,
+        f"{path} is in use by {cmd[:60]} (pid {pid})",
+        f"close that program (`fuser -v {path}`; ModemManager: `sudo systemctl stop "
+        "ModemManager`), the MAS needs the device to itself",
+    )
 
 
 class MasDevices:

@@ -4,6 +4,7 @@ inclinometer and motor-controller emulators on ptys and a recorded camera file."
 import json
 import math
 import os
+import time
 from pathlib import Path
 from typing import Any
 
@@ -214,3 +215,32 @@ def test_a_port_without_permission_names_the_group(tmp_path, monkeypatch):
     assert r is not None and not r.ok and "dialout" in r.fix and "not read-write" in r.detail
     not_a_node = device_node_problem(str(tmp_path), "dialout", "x", "plug it in")
     assert not_a_node is not None and not_a_node.detail.endswith("not a device node")
+
+
+def test_a_port_held_by_another_process_is_not_probed(rig, capsys):
+    """A port another program holds fails with the fuser hint; one the running MAS holds is
+    left alone (not probed) and passes."""
+    import subprocess
+
+    _th, _imu, motors, cfg = rig
+    with open(motors.pty_path, "rb") as held:
+        other = subprocess.Popen(["sleep", "30"], stdin=held)
+        try:
+            _code, checks = doctor_json(capsys, "--config", str(cfg))
+        finally:
+            other.kill()
+            other.wait()
+    assert not checks["motor_controller"]["ok"] and "fuser" in checks["motor_controller"]["fix"]
+    with open(motors.pty_path, "rb") as held:
+        mas = subprocess.Popen(["bash", "-c", "exec -a mas sleep 30"], stdin=held)
+        try:
+            deadline = time.monotonic() + 10
+            cmdline = Path(f"/proc/{mas.pid}/cmdline")
+            while not cmdline.read_bytes().startswith(b"mas\0") and time.monotonic() < deadline:
+                time.sleep(0.01)  # until bash has exec'd into "mas"
+            _code, checks = doctor_json(capsys, "--config", str(cfg))
+        finally:
+            mas.kill()
+            mas.wait()
+    assert checks["motor_controller"]["ok"] and "not probed" in checks["motor_controller"]["detail"]
+    assert bytes(motors.received_log) == b""  # neither run sent the controller anything
