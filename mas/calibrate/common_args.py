@@ -32,7 +32,7 @@ def add_common(parser: argparse.ArgumentParser, *, images: bool = True) -> None:
         "--config",
         required=True,
         type=Path,
-        help="the MAS config to update ([sensor_head]); created if it does not exist",
+        help="the MAS config to update (created if it does not exist; F.bak keeps the old one)",
     )
     parser.add_argument("--dry-run", action="store_true", help="print the result, write nothing")
     add_log_format(parser)

@@ -7,10 +7,12 @@ body's pitch, stamped with the frame's capture time, and the inclinometer gives 
 stamped with its own (later) time. The delay is the lag that best aligns the two: the maximum
 of their normalised cross-correlation.
 
-Both signals are high-passed alike at the frame times (what a smooth basis with
-``highpass_s`` resolution explains is removed), which removes what the two do not share: the floor's slope in the inclinometer, slow
-acceleration errors, a calibration bias in the line. Frames whose line is not straight across
-(an object or an edge in view: the line does not see flat floor) are skipped.
+Both signals are high-passed by one and the same operator at the frame times (what a smooth
+basis of ``highpass_s`` resolution explains is removed, from the line's pitch and from the
+inclinometer's interpolated there), which removes what the two do not share (the floor's slope
+in the inclinometer, slow acceleration errors, a calibration bias in the line) and filters
+both exactly alike. Frames whose line is not straight across (an object or an edge in view:
+the line does not see flat floor) are skipped.
 
 The result carries a confidence: the peak correlation, the estimates from four separate parts
 of the recording (their spread gives the uncertainty), and the next-best peak (a periodic
