@@ -77,6 +77,10 @@ CORE_MODULES = [
     "mas.safety.clamp",
     "mas.safety.cutoff",
     "mas.safety.guard",
+    "mas.calibrate.level",
+    "mas.calibrate.time_offset",
+    "mas.calibrate.flat_check",
+    "mas.calibrate.sync_config",
 ]
 FORBIDDEN = ["asyncio", "socket", "serial", "cv2", "evdev", "selectors"]
 
