@@ -8,6 +8,7 @@ from collections.abc import Sequence
 from common.cli import dispatch
 
 COMMANDS: dict[str, tuple[str, str]] = {
+    "run": ("mas.commands.run", "the MAS daemon: the robot (--config) or loopback (--sim)"),
     "motors": ("mas.commands.motors", "check the track motor controller (read-only)"),
     "laser-line": ("mas.commands.laser_line", "find the laser line in one image (rows, overlay)"),
     "calibrate": ("mas.commands.calibrate", "calibrate the camera and laser from images"),

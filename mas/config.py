@@ -7,6 +7,7 @@ from pathlib import Path
 
 from common.config import load_config
 from mas.camera.config import CameraConfig
+from mas.daemon.config import DaemonConfig
 from mas.inclinometer.config import InclinometerConfig
 from mas.motors.config import MotorsConfig
 from mas.perception.laser_line import LaserLineConfig
@@ -58,6 +59,30 @@ class WatchdogConfig:
         default=0.02,
         metadata={"gt": 0.001, "le": 0.5, "help": "how often the motor command is refreshed"},
     )
+    sensor_loss_stop_s: float = field(
+        default=1.0,
+        metadata={
+            "gt": 0,
+            "le": 60.0,
+            "help": "camera or inclinometer lost this long: local fault stop, latched",
+        },
+    )
+    loop_stall_s: float = field(
+        default=0.2,
+        metadata={
+            "ge": 0.05,
+            "le": 10.0,
+            "help": "the daemon's event loop blocked this long: LOOP_STALL fault stop, latched",
+        },
+    )
+    fault_recover_s: float = field(
+        default=1.0,
+        metadata={
+            "ge": 0,
+            "le": 600.0,
+            "help": "a local fault's cause gone this long: the stop waits for a re-enable",
+        },
+    )
 
 
 @dataclass(frozen=True)
@@ -71,6 +96,7 @@ class MasConfig:
     camera: CameraConfig = field(default_factory=CameraConfig)
     laser_line: LaserLineConfig = field(default_factory=LaserLineConfig)
     sensor_head: SensorHeadConfig = field(default_factory=SensorHeadConfig)
+    daemon: DaemonConfig = field(default_factory=DaemonConfig)
 
     def __post_init__(self) -> None:
         check_fits(self.vehicle, self.terrain)  # the corridor must fit the terrain window

@@ -23,7 +23,7 @@ from mas.command_gate import CommandGate, GateCommand, Latch
 from mas.config import MasConfig
 from mas.motors.kinematics import TwistLimiter
 from mas.perception.geometry import SensorHead
-from mas.perception.laser_line import LaserLineExtractor
+from mas.perception.laser_line import LaserLine, LaserLineExtractor
 from mas.terrain import FullTerrainModel, PaperTerrainModel, SensorHealth
 from protocol.config import LinkConfig
 from protocol.events import Address, Connected, ConnectionLost, MessageReceived
@@ -110,6 +110,12 @@ class MasCore:
             None  # watchdog trip awaiting its first decreasing output
         )
         self._last_out = (0.0, 0.0)
+        # Hooks for the owner (the real-time daemon): flags only it can know (TIMING_BUDGET,
+        # LOOP_STALL, MOTOR_STALE), OR'ed into every packet; and what it records per cycle.
+        self.extra_faults = FaultFlag.NONE
+        self.last_line: LaserLine | None = None  # this cycle's laser line, None without a frame
+        self.last_telemetry: Telemetry | None = None  # the packet publish() sent last
+        self.last_command: tuple[float, float, int] | None = None  # accepted (v, omega, seq)
 
     # --- link ---------------------------------------------------------------------------------
 
@@ -151,6 +157,7 @@ class MasCore:
         self.mode = cmd.supervisor
         if accepted:
             self._cmd_v, self._cmd_w = cmd.v_mps, cmd.omega_rad_s
+            self.last_command = (cmd.v_mps, cmd.omega_rad_s, seq)
             self._faults &= ~FaultFlag.COMMAND_REJECTED
         else:
             self._faults |= FaultFlag.COMMAND_REJECTED
@@ -166,6 +173,7 @@ class MasCore:
     def points_from_image(self, image: NDArray[np.uint8]) -> FloatArray:
         """Laser points in {B}, one row per image column (NaN where the column has no line)."""
         line = self.extractor(image)
+        self.last_line = line
         h, w = image.shape
         cols = np.arange(w, dtype=np.float64)
         rows = np.asarray(line.rows, dtype=np.float64)
@@ -175,6 +183,7 @@ class MasCore:
     def sense(self, now: float, s: SensorInputs) -> TerrainPrediction:
         """Update the terrain model from this cycle's sensors; returns the prediction to send."""
         self._sensors = s
+        self.last_line = None
         camera = s.camera
         if s.image is not None and camera is SensorHealth.OK:
             try:
@@ -231,7 +240,8 @@ class MasCore:
         if not motor_ok:
             f |= FaultFlag.MOTOR_FAULT
         latch = self.gate.latch
-        if latch is Latch.WATCHDOG or latch is Latch.LINK:
+        if latch is Latch.WATCHDOG or latch is Latch.LINK or latch is Latch.FAULT:
+            # a local fault is a stop the robot made by itself too: the RCS must re-arm
             f |= FaultFlag.WATCHDOG_STOP_LATCHED
         elif latch is Latch.ESTOP:
             f |= FaultFlag.ESTOP_LATCHED
@@ -255,11 +265,12 @@ class MasCore:
             omega_rad_s=s.omega_rad_s if math.isfinite(s.omega_rad_s) else 0.0,
             roll_rad=roll,
             pitch_rad=pitch,
-            faults=self._faults,
+            faults=self._faults | self.extra_faults,
             ta_ms=min(ta_ms, 60_000.0),
             cg_height_m=self.cg_height_m,
             terrain=self._prediction,
         )
+        self.last_telemetry = msg
         return self.link.send(msg, now)
 
     # --- motors -------------------------------------------------------------------------------

@@ -1,0 +1,255 @@
+"""Loopback mode (``mas run --sim SCENARIO``): the simulated world in real time, behind the MAS's
+real drivers (DESIGN.md §1: the same code path as on the robot; only the driver behind each
+interface differs).
+
+- The world (``sim.world.SimWorld``) is advanced by a task every ``step_s`` of the scenario's
+  motor model, on the loop clock (world time = loop time - start, no drift): the vehicle
+  follows the speeds the *motor controller emulator* actually runs, so the real RoboteQ
+  driver, the MAS watchdog and the emulator's own ``^RWD`` are all in the loop.
+- Motors: ``sim.emulators.motor_controller.PtyMotorController`` on a pty; the MAS opens its
+  real RoboteQ driver on the pty's path.
+- Inclinometer: ``sim.emulators.inclinometer.InclinometerEmulator`` (3DM-GX1 or MIP) on a pty,
+  fed with the world's simulated inclinometer reading; the MAS's real driver reads it.
+- Camera: ``mas.camera.SimSource`` rendering ``world.camera_frame()`` at the current true pose
+  in its capture thread.
+- The scenario's ``[[fault]]``s on the world's clock: ``camera_stall`` (the renderer returns
+  None), ``imu_unplug`` (the emulator's pty master closes; it replugs when the fault ends),
+  ``link_drop`` (``link_blocked()``: the UDP adapter drops everything both ways).
+- The referee ends the run: on a turnover or leaving the map, ``ended`` is set (the daemon
+  stops the motors, writes the report and exits 0).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import math
+import tempfile
+from collections import deque
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import structlog
+from numpy.typing import NDArray
+
+from mas.config import MasConfig
+from mas.core import MasCore
+from mas.inclinometer.mount import Mount
+from sim.emulators.inclinometer import InclinometerEmulator
+from sim.emulators.motor_controller import PtyMotorController
+from sim.report import RunOutcome
+from sim.scenario import Scenario
+from sim.world import SimWorld
+
+log = structlog.get_logger(__name__)
+
+IMU_RATE_HZ = 100.0  # the 3DM-GX1's continuous output rate used here
+STANDSTILL_MPS = 1e-3
+
+
+@dataclass(frozen=True)
+class StopRecord:
+    """One watchdog stop, on the world's truth: from the last accepted command to standstill."""
+
+    t_s: float  # world time of the last accepted command
+    v_mps: float  # true speed then
+    distance_m: float  # travelled from then until standstill
+
+
+class Loopback:
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        self.world = SimWorld(scenario, render=True)
+        self.step_s = scenario.motor.step_s
+        self._dir = tempfile.TemporaryDirectory(prefix="mas-sim-")
+        self.motors: PtyMotorController | None = None
+        self.imu: InclinometerEmulator | None = None
+        self.ended = asyncio.Event()
+        self._t0: float | None = None
+        self._steps = 0
+        self._unplugged_by_fault = False
+        self._channels = (1, 2)
+        self._geometry: Any = None
+        self._history: deque[tuple[float, float, float]] = deque(maxlen=1024)  # (t, dist, v)
+        self._timing: list[tuple[float, float, float]] = []  # stops being timed (ref, d0, v0)
+        self.stops: list[StopRecord] = []
+        self.drive_calls = 0
+
+    # --- set-up --------------------------------------------------------------------------------
+
+    async def start(self, cfg: MasConfig) -> MasConfig:
+        """Start the emulators; the MAS config with the simulated devices behind its drivers."""
+        d = Path(self._dir.name)
+        self.motors = PtyMotorController(symlink=d / "roboteq")
+        await self.motors.start()
+        mount = Mount(cfg.inclinometer.mount)
+        world = self.world
+        self.imu = InclinometerEmulator(
+            lambda: (*world.tilt.read(), world.state.yaw_rad),
+            protocol=cfg.inclinometer.protocol,
+            mount=mount,
+            rate_hz=IMU_RATE_HZ,
+            seed=self.scenario.seed,
+            link=d / "inclinometer",
+        )
+        await self.imu.start()
+        motors = replace(cfg.motors, backend="roboteq", port=self.motors.port)
+        self._channels = (motors.left_channel, motors.right_channel)
+        self._geometry = motors.geometry(self.scenario.vehicle.track_width_m)
+        r = self.scenario.render
+        fps = max(cfg.camera.fps, 1.0 / cfg.link.cycle_period_s)  # a new frame every cycle
+        camera = replace(
+            cfg.camera, backend="sim", fps=fps, width_px=r.width_px, height_px=r.height_px
+        )
+        inclinometer = replace(cfg.inclinometer, backend="sim", port=self.imu.path)
+        return replace(
+            cfg,
+            vehicle=self.scenario.vehicle,
+            motors=motors,
+            camera=camera,
+            inclinometer=inclinometer,
+        )
+
+    def attach(self, core: MasCore) -> None:
+        """One camera model on both sides of the simulated lens (as the virtual-time runner)."""
+        r = self.scenario.render
+        assert self.world.camera is not None
+        self.world.camera.head = core.head_for(r.width_px, r.height_px)
+
+    # --- what the drivers see ------------------------------------------------------------------
+
+    def render(self, now: float) -> NDArray[np.uint8] | None:
+        """The camera's frame (called from the capture thread); None during camera_stall."""
+        del now  # the frame shows the world as it is now
+        frame = self.world.camera_frame()
+        return None if frame is None else frame.image
+
+    def link_blocked(self) -> bool:
+        return not self.world.link_up
+
+    # --- the world in real time ----------------------------------------------------------------
+
+    async def run(self, t0: float) -> None:
+        """Advance the world on the loop clock until it ends (turnover, off-map) or is cancelled."""
+        loop = asyncio.get_running_loop()
+        self._t0 = t0
+        while not self.world.ended:
+            target = t0 + (self._steps + 1) * self.step_s
+            delay = target - loop.time()
+            if delay > 0:
+                await asyncio.sleep(delay)
+            self.advance(loop.time())
+        log.warning(
+            "simulated run ended",
+            end_reason=self.world.end_reason,
+            turnover_kind=self.world.referee.turnover_kind,
+            t_s=round(self.world.now, 3),
+        )
+        self.ended.set()
+
+    def advance(self, now: float) -> None:
+        """Drive the world up to ``now`` with the speeds the motor emulator runs."""
+        assert self._t0 is not None and self.motors is not None
+        due = math.floor((now - self._t0) / self.step_s + 1e-9) - self._steps
+        if due < 1 or self.world.ended:
+            return
+        model = self.motors.model
+        model.advance(now)
+        rpm = model.actual_rpm
+        left, right = rpm[self._channels[0] - 1], rpm[self._channels[1] - 1]
+        v, w = self._geometry.twist(left, right)
+        self.world.drive(v, w, due * self.step_s)
+        self.drive_calls += 1
+        self._steps += due
+        self._after_step()
+
+    def _after_step(self) -> None:
+        world = self.world
+        st = world.state
+        t = self.loop_time(world.now)
+        self._history.append((t, world.distance_m, st.v_mps))
+        self._time_stops(t, st.v_mps)
+        unplug = "imu_unplug" in world.faults()
+        if self.imu is not None:
+            if unplug and self.imu.port.plugged:
+                log.warning("sim fault: inclinometer unplugged", t_s=round(world.now, 3))
+                self.imu.unplug()
+                self._unplugged_by_fault = True
+            elif not unplug and self._unplugged_by_fault:
+                log.info("sim fault over: inclinometer plugged back in", t_s=round(world.now, 3))
+                self.imu.replug()
+                self._unplugged_by_fault = False
+
+    def loop_time(self, world_t_s: float) -> float:
+        assert self._t0 is not None
+        return self._t0 + world_t_s
+
+    # --- stop distances ------------------------------------------------------------------------
+
+    def note_watchdog_stop(self, ref_t: float) -> None:
+        """A watchdog trip whose last accepted command was at loop time ``ref_t``: measure the
+        distance the vehicle travels from then until it stands still."""
+        d0, v0 = self._truth_at(ref_t)
+        self._timing.append((ref_t, d0, v0))
+
+    def _truth_at(self, t: float) -> tuple[float, float]:
+        best = (self.world.distance_m, self.world.state.v_mps)
+        for ht, d, v in reversed(self._history):
+            best = (d, v)
+            if ht <= t:
+                break
+        return best
+
+    def _time_stops(self, t: float, v: float) -> None:
+        if not self._timing or abs(v) > STANDSTILL_MPS:
+            return
+        for ref, d0, v0 in self._timing:
+            self.stops.append(
+                StopRecord(
+                    round(ref - (self._t0 or 0.0), 4),
+                    round(v0, 4),
+                    round(self.world.distance_m - d0, 4),
+                )
+            )
+        self._timing.clear()
+        del t
+
+    # --- truth and teardown --------------------------------------------------------------------
+
+    def truth(self) -> dict[str, Any]:
+        st = self.world.state
+        ar, ap = self.world.truth_ahead()
+
+        def f(x: float) -> float | None:
+            return round(float(x), 6) if math.isfinite(x) else None
+
+        return {
+            "t_s": f(st.t_s),
+            "x_m": f(st.x_m),
+            "y_m": f(st.y_m),
+            "yaw_rad": f(st.yaw_rad),
+            "z_m": f(st.z_m),
+            "roll_rad": f(st.roll_rad),
+            "pitch_rad": f(st.pitch_rad),
+            "v_mps": f(st.v_mps),
+            "omega_rad_s": f(st.omega_rad_s),
+            "a_mps2": f(st.a_mps2),
+            "vw_mps2": f(st.vw_mps2),
+            "true_roll_dtr_rad": f(ar),
+            "true_pitch_dtr_rad": f(ap),
+            "faults": sorted(self.world.faults()),
+        }
+
+    def outcome(self, reason: str) -> RunOutcome:
+        return self.world.finish(reason)  # type: ignore[arg-type]
+
+    async def close(self) -> None:
+        if self.imu is not None:
+            with contextlib.suppress(Exception):
+                await self.imu.stop()
+        if self.motors is not None:
+            with contextlib.suppress(Exception):
+                await self.motors.close()
+        self._dir.cleanup()

@@ -1,0 +1,167 @@
+"""The MAS's UDP socket around MasCore: datagrams in, the link's datagrams out, its timers.
+
+protocol.udp.LinkEndpoint wraps a bare Link and consumes its events; the MAS must go through
+MasCore instead (the core consumes the events: Connected, ConnectionLost, Command, EStop), so
+this adapter feeds ``core.receive_datagram`` / ``core.handle_timer`` and sends
+``core.link.datagrams_to_send(now)`` after every call, keeping one ``loop.call_at`` timer armed
+at ``core.link.get_timer()``. Nothing from the network escapes: the link counts bad input and
+never raises, and the adapter also catches anything else so the daemon stays up.
+
+``blocked`` (loopback mode: the scenario's ``link_drop`` fault) drops every datagram in both
+directions while it returns True, as a cable pulled out would.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import errno
+from collections.abc import Callable
+from typing import cast
+
+import structlog
+
+from mas.core import MasCore
+from protocol.events import Address
+from protocol.link import LinkState
+from protocol.udp import LinkSocketError
+
+log = structlog.get_logger(__name__)
+
+
+class MasLinkAdapter(asyncio.DatagramProtocol):
+    def __init__(self, core: MasCore, *, blocked: Callable[[], bool] | None = None) -> None:
+        self.core = core
+        self.blocked = blocked
+        self._transport: asyncio.DatagramTransport | None = None
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._timer: asyncio.TimerHandle | None = None
+        self._timer_at: float | None = None
+        self._state = core.link.state
+        self._session: int | None = None
+        self.dropped_in = 0  # by `blocked`
+        self.dropped_out = 0
+        self.socket_errors = 0
+        self.internal_errors = 0
+
+    # --- asyncio callbacks -------------------------------------------------------------------
+
+    def connection_made(self, transport: asyncio.BaseTransport) -> None:
+        self._transport = cast(asyncio.DatagramTransport, transport)
+        self._loop = asyncio.get_running_loop()
+
+    def datagram_received(self, data: bytes, addr: Address) -> None:
+        if self.blocked is not None and self.blocked():
+            self.dropped_in += 1
+            return
+        now = self._now()
+        try:
+            self.core.receive_datagram(data, addr, now)
+        except Exception:  # the link never raises on input; this guards the contract anyway
+            self.internal_errors += 1
+            log.exception("link receive failed", peer=str(addr))
+        self.flush(now)
+
+    def error_received(self, exc: Exception) -> None:
+        # e.g. ICMP port unreachable after the RCS went away: the link times out by itself
+        self.socket_errors += 1
+        log.debug("link socket error", error=str(exc))
+
+    def connection_lost(self, exc: Exception | None) -> None:
+        self._cancel_timer()
+        self._transport = None
+
+    # --- API ---------------------------------------------------------------------------------
+
+    @property
+    def local_address(self) -> Address:
+        assert self._transport is not None, "not open"
+        return cast(Address, self._transport.get_extra_info("sockname"))
+
+    def flush(self, now: float | None = None) -> None:
+        """Send what the link queued and re-arm its timer (after publish, receive, timer)."""
+        t = self._now() if now is None else now
+        transport = self._transport
+        for data, addr in self.core.link.datagrams_to_send(t):
+            if transport is None:
+                break
+            if self.blocked is not None and self.blocked():
+                self.dropped_out += 1
+                continue
+            try:
+                transport.sendto(data, addr)
+            except OSError as e:
+                self.socket_errors += 1
+                log.debug("link send failed", error=str(e))
+        self._note_state()
+        self._arm_timer()
+
+    def close(self) -> None:
+        self._cancel_timer()
+        if self._transport is not None:
+            self._transport.close()
+            self._transport = None
+
+    # --- internals ---------------------------------------------------------------------------
+
+    def _now(self) -> float:
+        return (self._loop or asyncio.get_running_loop()).time()
+
+    def _note_state(self) -> None:
+        link = self.core.link
+        state, session = link.state, link.session_id
+        if state is self._state and session == self._session:
+            return
+        if state is LinkState.ESTABLISHED:
+            log.info(
+                "link established",
+                session=f"{session:08x}" if session is not None else None,
+                peer=str(link.peer),
+            )
+        elif state is LinkState.LOST:
+            log.warning("link lost", peer=str(link.peer))
+        self._state, self._session = state, session
+
+    def _on_timer(self) -> None:
+        self._timer = None
+        self._timer_at = None
+        now = self._now()
+        try:
+            self.core.handle_timer(now)
+        except Exception:
+            self.internal_errors += 1
+            log.exception("link timer failed")
+        self.flush(now)
+
+    def _arm_timer(self) -> None:
+        when = self.core.link.get_timer()
+        if when == self._timer_at:
+            return
+        self._cancel_timer()
+        if when is not None and self._loop is not None and self._transport is not None:
+            self._timer = self._loop.call_at(when, self._on_timer)
+            self._timer_at = when
+
+    def _cancel_timer(self) -> None:
+        if self._timer is not None:
+            self._timer.cancel()
+        self._timer = None
+        self._timer_at = None
+
+
+async def open_mas_socket(
+    core: MasCore, listen: tuple[str, int], *, blocked: Callable[[], bool] | None = None
+) -> MasLinkAdapter:
+    """Bind the MAS's UDP socket (port 0 = ephemeral). LinkSocketError (exit 2) on failure."""
+    loop = asyncio.get_running_loop()
+    adapter = MasLinkAdapter(core, blocked=blocked)
+    try:
+        await loop.create_datagram_endpoint(lambda: adapter, local_addr=listen)
+    except OSError as e:
+        reason = e.strerror or str(e)
+        fix = "check [link] listen or --listen (HOST:PORT of this machine)"
+        if e.errno == errno.EADDRINUSE:
+            fix = "another process uses that port: stop it (is a MAS already running?) or choose another"
+        raise LinkSocketError(
+            f"cannot listen on {listen[0]}:{listen[1]}: {reason}; {fix}"
+        ) from None
+    return adapter
