@@ -94,7 +94,9 @@ class SystemdNotifier:
         data = "\n".join(lines).encode("utf-8")
         try:
             if self._sock is None:
-                self._sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM | socket.SOCK_CLOEXEC)
+                # non-blocking: a full notify queue (systemd busy) must never stall the caller
+                flags = socket.SOCK_DGRAM | socket.SOCK_CLOEXEC | socket.SOCK_NONBLOCK
+                self._sock = socket.socket(socket.AF_UNIX, flags)
             self._sock.sendto(data, self.address)
         except OSError as e:
             self.failed += 1

@@ -73,6 +73,11 @@ CORE_MODULES = [
     "mas.perception.triangulation",
     "mas.perception.calibration",
     "mas.calibrate.toml_writer",
+    "mas.daemon",
+    "mas.daemon.config",
+    "mas.daemon.samples",
+    "mas.daemon.budget",
+    "mas.daemon.report",
 ]
 FORBIDDEN = ["asyncio", "socket", "serial", "cv2", "evdev", "selectors"]
 

@@ -90,7 +90,11 @@ class MasDaemon:
         self._psk = psk
         self.opts = opts
         self.scenario = scenario
-        self.loopback = Loopback(scenario) if scenario is not None else None
+        self.loopback = (
+            Loopback(scenario, period_s=cfg.watchdog.motor_period_s)
+            if scenario is not None
+            else None
+        )
         self.notifier = notifier or ServiceNotifier(status_interval_s=cfg.daemon.status_interval_s)
         self.core: MasCore | None = None
         self.udp: MasLinkAdapter | None = None
@@ -109,6 +113,7 @@ class MasDaemon:
             alarm_cycles=cfg.daemon.budget_alarm_cycles,
         )
         self.ta_ms = SampleStats()
+        self.compute_ms = SampleStats()  # cycle start to packet sent
         self.deadline_misses = 0
         self.cycle_errors = 0
         self.last_cycle_s: float | None = None
@@ -181,6 +186,13 @@ class MasDaemon:
         if lb is not None:
             lb.attach(core)
         self._check_camera_rate(cfg)
+        # the socket first: a taken port fails before any device is touched
+        listen = parse_listen(cfg.link.listen)
+        self.udp = await open_mas_socket(
+            core, listen, blocked=lb.link_blocked if lb is not None else None
+        )
+        host, port = self.udp.local_address[:2]
+        self.listening = (str(host), int(port))
         record = self.opts.record if self.opts.record is not None else cfg.daemon.record
         if record:
             self.recording = MasRecording(expand_path(record), self._metadata())
@@ -210,12 +222,6 @@ class MasDaemon:
             raise UsageError(f"[motors]: {e}") from None
         geometry = cfg.motors.geometry(cfg.vehicle.track_width_m)
         self.motors = MotorLoop(core, self.driver, geometry, cfg.watchdog.motor_period_s)
-        listen = parse_listen(cfg.link.listen)
-        self.udp = await open_mas_socket(
-            core, listen, blocked=lb.link_blocked if lb is not None else None
-        )
-        host, port = self.udp.local_address[:2]
-        self.listening = (str(host), int(port))
         t0 = loop.time()
         self._t_ready = t0
         self.sensors = SensorHub(
@@ -341,6 +347,7 @@ class MasDaemon:
         sent = asyncio.get_running_loop().time()
         core.publish(sent)
         udp.flush(sent)
+        self.compute_ms.add((sent - now) * 1e3)
         self.last_cycle_s = now
         ta = core.stats.ta_ms
         ta_ms = ta[-1] if ta else 0.0
@@ -551,6 +558,7 @@ class MasDaemon:
             "timing_budget_episodes": self.budget.episodes,
             "timing_budget_broken_cycles": self.budget.broken_cycles,
             "cycle_errors": self.cycle_errors,
+            **self.compute_ms.summary("cycle_compute_ms"),
             "motor": {
                 "ticks": motors.ticks,
                 "writes": motors.writes,

@@ -53,7 +53,8 @@ class LocalFaults:
         if new:
             self.count += 1
             self.events.append(FaultEvent(now, cause, reason))
-            log.error("local fault: stopping", cause=cause, reason=reason)
+            emit = log.info if cause == "shutdown" else log.error
+            emit("local fault: stopping", cause=cause, reason=reason)
         if gate.latch is not Latch.FAULT:
             self._owned = True
             self._latched = set()

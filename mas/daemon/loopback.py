@@ -2,8 +2,8 @@
 real drivers (DESIGN.md §1: the same code path as on the robot; only the driver behind each
 interface differs).
 
-- The world (``sim.world.SimWorld``) is advanced by a task every ``step_s`` of the scenario's
-  motor model, on the loop clock (world time = loop time - start, no drift): the vehicle
+- The world (``sim.world.SimWorld``) is advanced by a task every motor period (whole steps of
+  the scenario's motor model), on the loop clock (world time = loop time - start, no drift): the vehicle
   follows the speeds the *motor controller emulator* actually runs, so the real RoboteQ
   driver, the MAS watchdog and the emulator's own ``^RWD`` are all in the loop.
 - Motors: ``sim.emulators.motor_controller.PtyMotorController`` on a pty; the MAS opens its
@@ -59,10 +59,13 @@ class StopRecord:
 
 
 class Loopback:
-    def __init__(self, scenario: Scenario) -> None:
+    def __init__(self, scenario: Scenario, *, period_s: float = 0.02) -> None:
         self.scenario = scenario
         self.world = SimWorld(scenario, render=True)
         self.step_s = scenario.motor.step_s
+        # the task wakes every period_s and drives the whole steps due (a call costs about the
+        # same for one step or two, and the referee judges every step either way)
+        self.period_s = max(period_s, self.step_s)
         self._dir = tempfile.TemporaryDirectory(prefix="mas-sim-")
         self.motors: PtyMotorController | None = None
         self.imu: InclinometerEmulator | None = None
@@ -135,9 +138,10 @@ class Loopback:
         """Advance the world on the loop clock until it ends (turnover, off-map) or is cancelled."""
         loop = asyncio.get_running_loop()
         self._t0 = t0
+        i = 0
         while not self.world.ended:
-            target = t0 + (self._steps + 1) * self.step_s
-            delay = target - loop.time()
+            i += 1
+            delay = t0 + i * self.period_s - loop.time()
             if delay > 0:
                 await asyncio.sleep(delay)
             self.advance(loop.time())
