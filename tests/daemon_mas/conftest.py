@@ -47,7 +47,12 @@ def flat_scenario(tmp_path: Path) -> Path:
 
 @contextlib.asynccontextmanager
 async def running_daemon(
-    scenario: Path, key: Path, *, report: Path | None = None, **watchdog: Any
+    scenario: Path,
+    key: Path,
+    *,
+    report: Path | None = None,
+    record: Path | None = None,
+    **watchdog: Any,
 ) -> AsyncIterator[MasDaemon]:
     """An in-process ``mas run --sim`` on 127.0.0.1:0, stopped (motors first) on exit."""
     cfg = MasConfig()
@@ -56,7 +61,11 @@ async def running_daemon(
         link=replace(cfg.link, listen="127.0.0.1:0"),
         watchdog=replace(cfg.watchdog, **watchdog),
     )
-    opts = DaemonOptions(report=str(report) if report else None, ready_line=False)
+    opts = DaemonOptions(
+        report=str(report) if report else None,
+        record=str(record) if record else None,
+        ready_line=False,
+    )
     daemon = MasDaemon(cfg, load_key(key), opts, scenario=load_scenario(scenario))
     task = asyncio.create_task(daemon.run())
     ready = asyncio.create_task(daemon.ready.wait())

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import math
 import socket
 from pathlib import Path
 
@@ -12,7 +13,7 @@ import pytest
 
 from mas.daemon.probe import ScriptedStation, spawn_mas
 from protocol.keys import load_key
-from protocol.messages import FaultFlag
+from protocol.messages import FaultFlag, SupervisorMode
 
 pytestmark = pytest.mark.e2e
 
@@ -163,3 +164,49 @@ async def test_systemd_notify_protocol(tmp_path: Path, flat_scenario: Path, key_
     assert any(m.startswith("STATUS=link ") for m in messages)
     stop_at = next(i for i, m in enumerate(messages) if m.startswith("STOPPING=1"))
     assert stop_at > messages.index(pings[0])
+
+
+async def test_a_turnover_ends_the_run(key_file: Path, tmp_path: Path) -> None:
+    """Driven unsupervised (and --unsafe) down the steep descent and braking on it, the robot
+    pitches over: the MAS stops the motors, writes the report and exits 0 by itself."""
+    report = tmp_path / "tip.json"
+    scenario = Path(__file__).resolve().parents[2] / "sim" / "scenarios" / "steep-descent.toml"
+    mas = await spawn_mas(
+        [
+            "--sim",
+            str(scenario),
+            "--listen",
+            "127.0.0.1:0",
+            "--key",
+            str(key_file),
+            "--report",
+            str(report),
+            "--unsafe",
+            "--log-level",
+            "error",
+        ],
+        stderr=asyncio.subprocess.DEVNULL,
+    )
+    st = ScriptedStation(load_key(key_file), mas.address, supervisor=SupervisorMode.NONE)
+    try:
+        await st.start()
+        await st.wait_for(lambda: st.established, 10, "handshake")
+        st.set(0.0, reenable=True)
+        await st.wait_for(
+            lambda: st.latest is not None and not st.latest.faults & FaultFlag.NOT_ENABLED,
+            3,
+            "re-enabled",
+        )
+        st.set(0.86)
+        await st.wait_for(  # well onto the 21 degree descent (positive pitch = nose down)
+            lambda: st.latest is not None and st.latest.pitch_rad > math.radians(15), 15, "ramp"
+        )
+        st.set(0.0)  # brake at a_c downhill, as `none` would
+        code = await asyncio.wait_for(mas.proc.wait(), 15)
+    finally:
+        await st.close()
+        await mas.terminate()
+    assert code == 0
+    r = json.loads(report.read_text())
+    assert r["turnover"] is True and r["turnover_kind"] == "pitch_forward"
+    assert r["end_reason"] == "turnover" and r["supervisor"] == "none"
