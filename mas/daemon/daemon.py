@@ -301,13 +301,15 @@ class MasDaemon:
         miss_s = self.cfg.daemon.deadline_miss_fraction * self.cfg.link.cycle_period_s
         while True:
             tick = await self.scheduler.next()
+            # this task's own context: every log line of the cycle carries its number
+            structlog.contextvars.bind_contextvars(cycle=tick.k)
             if tick.lateness_s > miss_s:
                 self.deadline_misses += 1
             try:
                 self._cycle(tick)
             except Exception as e:  # never die from one bad cycle; stop the robot instead
                 self.cycle_errors += 1
-                log.exception("cycle failed", cycle=tick.k)
+                log.exception("cycle failed")
                 if self.faults is not None:
                     self.faults.raise_("internal", f"internal: cycle failed ({e})", tick.woke_s)
 
@@ -367,7 +369,7 @@ class MasDaemon:
             log.info("timing budget met again")
             self._budget_logged = False
         if self.opts.unsafe:
-            log.warning("safety envelope disabled (--unsafe)", cycle=tick.k)
+            log.warning("safety envelope disabled (--unsafe)")
         self._note_watchdog_stop()
         if self.recording is not None:
             self._record(

@@ -98,7 +98,15 @@ class Loopback:
             link=d / "inclinometer",
         )
         await self.imu.start()
-        motors = replace(cfg.motors, backend="roboteq", port=self.motors.port)
+        # The emulator answers from the same event loop as the driver, so a busy cycle delays
+        # its replies: allow 200 ms where a real controller gets 50 ms (a timeout would latch
+        # a motor fault that says nothing about the MAS).
+        motors = replace(
+            cfg.motors,
+            backend="roboteq",
+            port=self.motors.port,
+            reply_timeout_ms=max(cfg.motors.reply_timeout_ms, 200),
+        )
         self._channels = (motors.left_channel, motors.right_channel)
         self._geometry = motors.geometry(self.scenario.vehicle.track_width_m)
         r = self.scenario.render

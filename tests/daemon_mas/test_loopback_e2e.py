@@ -116,6 +116,9 @@ async def test_drive_watchdog_stop_and_sigterm(
             await asyncio.sleep(0.6)
             assert st.latest is not None and st.latest.v_mps == 0.0
             assert st.latest.faults & FaultFlag.WATCHDOG_STOP_LATCHED
+        except (AssertionError, TimeoutError):
+            print("\n".join(log_path.read_text().splitlines()[-30:]))  # the MAS's side of it
+            raise
         finally:
             await st.close()
             code = await mas.terminate()
