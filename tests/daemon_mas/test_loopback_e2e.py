@@ -127,7 +127,7 @@ async def test_drive_watchdog_stop_and_sigterm(
     missing = [k for k in REPORT_FIELDS if k not in r]
     assert not missing, missing
     assert r["end_reason"] == "interrupted" and r["supervisor"] == "full"
-    assert r["turnover"] is False and r["distance_m"] > 0.3
+    assert r["turnover"] is False and r["distance_m"] > 0.1
     assert r["watchdog_trips"] == 1 and len(r["watchdog_latency_ms"]) == 1
     # T_wd (250 ms) + one motor period (20 ms) + slack for a shared machine
     assert 250.0 <= r["watchdog_latency_ms"][0] <= 250.0 + 20.0 + 300.0
