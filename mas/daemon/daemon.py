@@ -23,7 +23,7 @@ import signal
 import sys
 import time
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import structlog
 
@@ -34,23 +34,22 @@ from mas.camera import CameraError, FrameSource, open_camera
 from mas.command_gate import Latch
 from mas.config import MasConfig
 from mas.core import MasCore
-from mas.daemon.budget import TimingBudget
+from mas.daemon.cycle import SensingCycle
 from mas.daemon.faults import LocalFaults
-from mas.daemon.loopback import Loopback
 from mas.daemon.motors import MotorLoop
 from mas.daemon.notify import ServiceNotifier
-from mas.daemon.recording import MasRecording, cycle_message, expand_path, fault_names
+from mas.daemon.recording import MasRecording, expand_path, fault_names
 from mas.daemon.report import DaemonTotals, build_mas_report
-from mas.daemon.samples import SampleStats
-from mas.daemon.scheduler import CycleScheduler, Tick
 from mas.daemon.sensors import SensorHub
 from mas.daemon.stall import LoopStallMonitor
 from mas.daemon.udp import MasLinkAdapter, open_mas_socket
-from mas.inclinometer.driver import InclinometerDriver, InclinometerReading
+from mas.inclinometer.driver import InclinometerDriver
 from mas.motors import create_driver
 from mas.motors.base import MotorDriver, MotorError
-from protocol.messages import FaultFlag
-from sim.scenario import Scenario
+
+if TYPE_CHECKING:  # the simulator is imported only in loopback mode
+    from mas.daemon.loopback import Loopback
+    from sim.scenario import Scenario
 
 log = structlog.get_logger(__name__)
 
@@ -90,11 +89,11 @@ class MasDaemon:
         self._psk = psk
         self.opts = opts
         self.scenario = scenario
-        self.loopback = (
-            Loopback(scenario, period_s=cfg.watchdog.motor_period_s)
-            if scenario is not None
-            else None
-        )
+        self.loopback: Loopback | None = None
+        if scenario is not None:
+            from mas.daemon.loopback import Loopback
+
+            self.loopback = Loopback(scenario, period_s=cfg.watchdog.motor_period_s)
         self.notifier = notifier or ServiceNotifier(status_interval_s=cfg.daemon.status_interval_s)
         self.core: MasCore | None = None
         self.udp: MasLinkAdapter | None = None
@@ -106,17 +105,7 @@ class MasDaemon:
         self.faults: LocalFaults | None = None
         self.recording: MasRecording | None = None
         self.monitor = LoopStallMonitor(cfg.watchdog.loop_stall_s)
-        self.scheduler: CycleScheduler | None = None
-        self.budget = TimingBudget(
-            cfg.link.cycle_period_s,
-            window_cycles=cfg.daemon.budget_window_cycles,
-            alarm_cycles=cfg.daemon.budget_alarm_cycles,
-        )
-        self.ta_ms = SampleStats()
-        self.compute_ms = SampleStats()  # cycle start to packet sent
-        self.deadline_misses = 0
-        self.cycle_errors = 0
-        self.last_cycle_s: float | None = None
+        self.cycle: SensingCycle | None = None
         self.listening: tuple[str, int] | None = None
         self.ready = asyncio.Event()
         self.envelope_state = "absent"
@@ -130,8 +119,6 @@ class MasDaemon:
         self._t_end: float | None = None
         self._imu_task: asyncio.Task[None] | None = None
         self._motor_task: asyncio.Task[None] | None = None
-        self._budget_logged = False
-        self._stops_seen = 0
 
     # --- public control --------------------------------------------------------------------------
 
@@ -227,9 +214,20 @@ class MasDaemon:
         self.sensors = SensorHub(
             self.camera, self.imu, loss_stop_s=cfg.watchdog.sensor_loss_stop_s, start_s=t0
         )
-        self.scheduler = CycleScheduler(cfg.link.cycle_period_s, t0, spin_s=cfg.daemon.spin_s)
+        self.cycle = SensingCycle(
+            cfg,
+            core,
+            sensors=self.sensors,
+            motors=self.motors,
+            faults=self.faults,
+            udp=self.udp,
+            start_s=t0,
+            unsafe=self.opts.unsafe,
+            recording=rec,
+            loopback=lb,
+        )
         self.monitor.start()
-        self._spawn(self._cycle_task(), "mas-cycle")
+        self._spawn(self.cycle.run(), "mas-cycle")
         self._motor_task = self._spawn(self.motors.run(t0), "mas-motors")
         self._spawn(self._heartbeat_task(), "mas-heartbeat")
         self._spawn(self._notify_task(), "mas-notify")
@@ -294,130 +292,6 @@ class MasDaemon:
             "clock": "monotonic",
         }
 
-    # --- the sensing cycle -----------------------------------------------------------------------
-
-    async def _cycle_task(self) -> None:
-        assert self.scheduler is not None
-        miss_s = self.cfg.daemon.deadline_miss_fraction * self.cfg.link.cycle_period_s
-        while True:
-            tick = await self.scheduler.next()
-            # this task's own context: every log line of the cycle carries its number
-            structlog.contextvars.bind_contextvars(cycle=tick.k)
-            if tick.lateness_s > miss_s:
-                self.deadline_misses += 1
-            try:
-                self._cycle(tick)
-            except Exception as e:  # never die from one bad cycle; stop the robot instead
-                self.cycle_errors += 1
-                log.exception("cycle failed")
-                if self.faults is not None:
-                    self.faults.raise_("internal", f"internal: cycle failed ({e})", tick.woke_s)
-
-    def _cycle(self, tick: Tick) -> None:
-        core, sensors, motors, faults, udp = (
-            self.core,
-            self.sensors,
-            self.motors,
-            self.faults,
-            self.udp,
-        )
-        assert core is not None and sensors is not None and motors is not None
-        assert faults is not None and udp is not None and self.driver is not None
-        now = tick.woke_s
-        cfg = self.cfg
-        rb = motors.readback
-        stale_motor = rb is None or now - rb.t_s > cfg.daemon.motor_stale_s
-        # no readback: the commanded output is the best odometry there is (and it is flagged)
-        v, w = motors.output if stale_motor or rb is None else (rb.v_mps, rb.omega_rad_s)
-        snap = sensors.read(now, v, w, self.driver.status.ok)
-        for cause, reason in sensors.losses(now).items():
-            if reason is None:
-                faults.clear(cause, now)
-            else:
-                faults.raise_(cause, reason, now)
-        motor_fault = motors.fault
-        if motor_fault is not None:
-            faults.raise_("motor", f"motor: {motor_fault}", now)
-        faults.update(now)
-        core.sense(now, snap.inputs)
-        extra = faults.flags()
-        if stale_motor and self._t_ready is not None and now - self._t_ready > 0.5:
-            extra |= FaultFlag.MOTOR_STALE
-        if self.budget.active:
-            extra |= FaultFlag.TIMING_BUDGET
-        core.extra_faults = extra
-        sent = asyncio.get_running_loop().time()
-        core.publish(sent)
-        udp.flush(sent)
-        self.compute_ms.add((sent - now) * 1e3)
-        self.last_cycle_s = now
-        ta = core.stats.ta_ms
-        ta_ms = ta[-1] if ta else 0.0
-        self.ta_ms.add(ta_ms)
-        if len(ta) > 2 * _TA_KEEP:
-            del ta[:-_TA_KEEP]
-        rtt = core.link.stats().rtt_smoothed_s
-        if self.budget.update(ta_ms / 1e3, rtt):
-            log.error(
-                "timing budget broken: T_s > T_a + 2 T_d (eq 1) fails repeatedly",
-                cycle_period_ms=round(cfg.link.cycle_period_s * 1e3, 2),
-                ta_ms=round(ta_ms, 2),
-                rtt_ms=None if rtt is None else round(rtt * 1e3, 2),
-            )
-            self._budget_logged = True
-        elif not self.budget.active and self._budget_logged:
-            log.info("timing budget met again")
-            self._budget_logged = False
-        if self.opts.unsafe:
-            log.warning("safety envelope disabled (--unsafe)")
-        self._note_watchdog_stop()
-        if self.recording is not None:
-            self._record(
-                tick,
-                snap.frame.t_capture_s if snap.frame is not None else None,
-                snap.imu,
-                snap.new_frame,
-            )
-
-    def _note_watchdog_stop(self) -> None:
-        lb, motors = self.loopback, self.motors
-        if lb is None or motors is None:
-            return
-        n = len(motors.latency_ms)
-        if n > self._stops_seen:
-            last = motors.latency_ms.last
-            if last is not None and motors.last_write is not None:
-                lb.note_watchdog_stop(motors.last_write[0] - last / 1e3)
-        self._stops_seen = n
-
-    def _record(
-        self,
-        tick: Tick,
-        frame_t: float | None,
-        imu: InclinometerReading | None,
-        new_frame: bool,
-    ) -> None:
-        core, rec, motors = self.core, self.recording, self.motors
-        assert core is not None and rec is not None and motors is not None
-        line = core.last_line
-        if line is not None and frame_t is not None and new_frame:
-            rec.line(frame_t, line.rows)
-        latch = core.gate.latch
-        rec.cycle(
-            tick.woke_s,
-            cycle_message(
-                t_s=tick.woke_s,
-                lateness_s=tick.lateness_s,
-                telemetry=core.last_telemetry,
-                frame_t_s=frame_t,
-                imu=imu,
-                command=core.last_command,
-                motor=motors.output,
-                latch=latch.value if latch is not None else None,
-                truth=self.loopback.truth() if self.loopback is not None else None,
-            ),
-        )
-
     # --- heartbeat, systemd ----------------------------------------------------------------------
 
     async def _heartbeat_task(self) -> None:
@@ -435,9 +309,10 @@ class MasDaemon:
     def healthy(self, now: float) -> bool:
         """Loop, cycle and motor tasks alive and on time (gates the systemd WATCHDOG ping)."""
         cfg = self.cfg
-        if self.last_cycle_s is None or self.motors is None or self.motors.last_tick_s is None:
+        last_cycle = self.cycle.last_cycle_s if self.cycle is not None else None
+        if last_cycle is None or self.motors is None or self.motors.last_tick_s is None:
             return self._t_ready is not None and now - self._t_ready < 1.0
-        cycle_ok = now - self.last_cycle_s <= max(3 * cfg.link.cycle_period_s, 0.3)
+        cycle_ok = now - last_cycle <= max(3 * cfg.link.cycle_period_s, 0.3)
         motor_ok = now - self.motors.last_tick_s <= max(5 * cfg.watchdog.motor_period_s, 0.3)
         return cycle_ok and motor_ok and all(not t.done() for t in self._tasks)
 
@@ -454,7 +329,8 @@ class MasDaemon:
             stop += f" ({core.gate.fault_reason})"
         key = f"{st.state}|{core.mode.label}|{stop}|{names}"
         rtt = "-" if st.rtt_smoothed_s is None else f"{st.rtt_smoothed_s * 1e3:.1f} ms"
-        ta = "-" if self.ta_ms.last is None else f"{self.ta_ms.last:.1f} ms"
+        last_ta = self.cycle.ta_ms.last if self.cycle is not None else None
+        ta = "-" if last_ta is None else f"{last_ta:.1f} ms"
         text = (
             f"link {st.state} rtt {rtt} | {core.mode.label} | T_a {ta} | {stop} | "
             f"faults: {names or 'none'}"
@@ -540,8 +416,9 @@ class MasDaemon:
     # --- the report ------------------------------------------------------------------------------
 
     def totals(self) -> DaemonTotals:
-        core, motors, sched = self.core, self.motors, self.scheduler
-        assert core is not None and motors is not None and sched is not None
+        core, motors, cycle = self.core, self.motors, self.cycle
+        assert core is not None and motors is not None and cycle is not None
+        sched = cycle.scheduler
         loop_now = asyncio.get_running_loop().time()
         t_end = self._t_end if self._t_end is not None else loop_now
         st = core.link.stats()
@@ -557,10 +434,10 @@ class MasDaemon:
                 }
                 for e in (self.faults.events if self.faults is not None else ())
             ],
-            "timing_budget_episodes": self.budget.episodes,
-            "timing_budget_broken_cycles": self.budget.broken_cycles,
-            "cycle_errors": self.cycle_errors,
-            **self.compute_ms.summary("cycle_compute_ms"),
+            "timing_budget_episodes": cycle.budget.episodes,
+            "timing_budget_broken_cycles": cycle.budget.broken_cycles,
+            "cycle_errors": cycle.errors,
+            **cycle.compute_ms.summary("cycle_compute_ms"),
             "motor": {
                 "ticks": motors.ticks,
                 "writes": motors.writes,
@@ -599,9 +476,9 @@ class MasDaemon:
             link=st.report(),
             watchdog_trips=core.gate.watchdog_trips,
             watchdog_latency_ms=motors.latency_ms,
-            ta_ms=self.ta_ms,
+            ta_ms=cycle.ta_ms,
             lateness_ms=sched.lateness_ms,
-            deadline_misses=self.deadline_misses + sched.skipped,
+            deadline_misses=cycle.deadline_misses + sched.skipped,
             skipped_cycles=sched.skipped,
             envelope_interventions=core.stats.envelope_interventions,
             envelope_active_s=core.stats.envelope_active_s,
@@ -609,7 +486,7 @@ class MasDaemon:
         )
 
     def report(self) -> dict[str, Any] | None:
-        if self.core is None or self.motors is None or self.scheduler is None:
+        if self.core is None or self.motors is None or self.cycle is None:
             return None
         totals = self.totals()
         if self.loopback is None or self.scenario is None:

@@ -59,6 +59,7 @@ class MotorLoop:
         self.last_write: tuple[float, float, float] | None = None  # (t, left_rpm, right_rpm)
         self._core_trips = 0
         self._pending_ref: float | None = None  # last accepted command of a trip being timed
+        self.last_trip_ref_s: float | None = None  # that time, for the last trip timed
         self._stopping = asyncio.Event()
         self._last_t: float | None = None
         driver.add_command_listener(self._on_command)
@@ -71,6 +72,7 @@ class MotorLoop:
         if self._pending_ref is not None:
             # the first write after the core's first decreasing output since a trip
             self.latency_ms.add((t - self._pending_ref) * 1e3)
+            self.last_trip_ref_s = self._pending_ref
             self._pending_ref = None
 
     @property

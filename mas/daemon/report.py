@@ -10,10 +10,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from mas.daemon.samples import SampleStats
-from sim.report import RunOutcome
+
+if TYPE_CHECKING:
+    from sim.report import RunOutcome
 
 
 def _r(x: float | None, nd: int = 6) -> float | None:
