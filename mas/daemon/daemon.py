@@ -250,7 +250,10 @@ class MasDaemon:
         if self.opts.unsafe:
             log.warning("safety envelope disabled (--unsafe): nothing on the robot limits commands")
         if self.opts.ready_line:
-            print(f"MAS_LISTENING {where}", flush=True)
+            try:
+                print(f"MAS_LISTENING {where}", flush=True)
+            except OSError as e:  # a parent that closed our stdout must not stop the robot
+                log.warning("cannot print the ready line", error=str(e))
         self.ready.set()
 
     def _spawn(self, coro: Any, name: str) -> asyncio.Task[Any]:
