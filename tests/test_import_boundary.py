@@ -81,6 +81,11 @@ CORE_MODULES = [
     "mas.calibrate.time_offset",
     "mas.calibrate.flat_check",
     "mas.calibrate.sync_config",
+    "mas.daemon",
+    "mas.daemon.config",
+    "mas.daemon.samples",
+    "mas.daemon.budget",
+    "mas.daemon.report",
 ]
 FORBIDDEN = ["asyncio", "socket", "serial", "cv2", "evdev", "selectors"]
 

@@ -65,6 +65,15 @@ class CutoffConfig:
             "a static limit",
         },
     )
+    onset_margin_g: float = field(
+        default=0.05,
+        metadata={
+            "ge": 0,
+            "le": 1,
+            "help": "a rate trip needs the static margin already inside the supervisor's safety "
+            "margin: a vehicle pivoting onto a ramp edge pitches fast too, but far from its limits",
+        },
+    )
     max_gap_s: float = field(
         default=0.5,
         metadata={

@@ -88,7 +88,7 @@ class AttitudeCutoff:
         )
         fast_roll = abs(rr) >= self._thr_roll
         fast_pitch = abs(pr) >= self._thr_pitch
-        if fast_roll or fast_pitch:
+        if (fast_roll or fast_pitch) and margin < cfg.onset_margin_g:
             ahead = static_margin_g(
                 p,
                 roll_rad + (rr * t if fast_roll else 0.0),
