@@ -49,6 +49,7 @@ from vehicle.prediction import TerrainPrediction
 FloatArray = NDArray[np.float64]
 
 _MIN_STOP_DECEL_MPS2 = 0.2  # even on a slope where no braking is "safe", still come to rest
+_PUBLISHED_KEEP = 32  # packets awaiting their answer (a reply later than 32 cycles is not one)
 
 
 @dataclass(frozen=True)
@@ -73,6 +74,8 @@ class MasStats:
     estops: int = 0
     envelope_interventions: int = 0  # commands the robot-side envelope changed (issue 9)
     envelope_active_s: float = 0.0
+    # terrain packet sent -> the first command answering it (its terrain_cycle) received, ms
+    response_ms: list[float] = field(default_factory=list)
 
 
 class MasCore:
@@ -129,6 +132,7 @@ class MasCore:
         self.last_line: LaserLine | None = None  # this cycle's laser line, None without a frame
         self.last_telemetry: Telemetry | None = None  # the packet publish() sent last
         self.last_command: tuple[float, float, int] | None = None  # accepted (v, omega, seq)
+        self._published: dict[int, float] = {}  # packet cycle -> when it left (response time)
 
     # --- link ---------------------------------------------------------------------------------
 
@@ -155,6 +159,9 @@ class MasCore:
                     self.gate.offer(GateCommand(0.0, 0.0, estop=True), ev.seq, now)
 
     def _on_command(self, cmd: Command, seq: int, now: float) -> None:
+        sent = self._published.pop(cmd.terrain_cycle, None)  # only the first answer counts
+        if sent is not None:
+            self.stats.response_ms.append(max(0.0, now - sent) * 1e3)
         flags = cmd.flags
         accepted = self.gate.offer(
             GateCommand(
@@ -290,7 +297,12 @@ class MasCore:
             envelope=envelope,
         )
         self.last_telemetry = msg
-        return self.link.send(msg, now)
+        seq = self.link.send(msg, now)
+        if seq is not None:
+            self._published[self._cycle] = now
+            if len(self._published) > _PUBLISHED_KEEP:
+                del self._published[next(iter(self._published))]
+        return seq
 
     @property
     def unsafe(self) -> bool:

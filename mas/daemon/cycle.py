@@ -73,6 +73,7 @@ class SensingCycle:
         )
         self.ta_ms = SampleStats()
         self.compute_ms = SampleStats()  # cycle start to packet sent
+        self.response_ms = SampleStats()  # packet sent to the first command answering it
         self.deadline_misses = 0
         self.errors = 0
         self.last_cycle_s: float | None = None
@@ -130,8 +131,16 @@ class SensingCycle:
         if self.recording is not None:
             self._record(tick, snap)
 
+    def collect_responses(self) -> None:
+        """Move the core's response times (terrain packet -> its answer) into bounded stats."""
+        answered = self.core.stats.response_ms
+        for ms in answered:
+            self.response_ms.add(ms)
+        answered.clear()
+
     def _timing(self) -> None:
         core = self.core
+        self.collect_responses()
         ta = core.stats.ta_ms
         ta_ms = ta[-1] if ta else 0.0
         self.ta_ms.add(ta_ms)

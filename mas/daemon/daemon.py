@@ -419,6 +419,7 @@ class MasDaemon:
         core, motors, cycle = self.core, self.motors, self.cycle
         assert core is not None and motors is not None and cycle is not None
         sched = cycle.scheduler
+        cycle.collect_responses()
         loop_now = asyncio.get_running_loop().time()
         t_end = self._t_end if self._t_end is not None else loop_now
         st = core.link.stats()
@@ -438,6 +439,8 @@ class MasDaemon:
             "timing_budget_broken_cycles": cycle.budget.broken_cycles,
             "cycle_errors": cycle.errors,
             **cycle.compute_ms.summary("cycle_compute_ms"),
+            **cycle.response_ms.summary("response_ms"),
+            "responses": cycle.response_ms.count,
             "motor": {
                 "ticks": motors.ticks,
                 "writes": motors.writes,

@@ -1,0 +1,102 @@
+"""``make bench``: run every benchmark, write ``bench/results.json``, print the table.
+
+    python -m bench [--quick] [--only KEY ...] [--out PATH] [--table-only] [--markdown]
+
+Sections (``--only`` takes a section or a results key): ``timings`` (vision, supervisor_us,
+terrain_update_us: in-process, interleaved repeats), ``loopback`` (mas_cycle_compute_ms_p99 and
+loopback: the real MAS and RCS processes at T_s = 20 ms), ``sim_speed`` (sim_speed_x) and
+``safety`` (the random scenario families in virtual time, on every core). With ``--only`` the
+other keys of an existing results file are kept. ``--quick`` is a tiny configuration for smoke
+tests: its figures mean nothing. A full run takes about 10-15 minutes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from bench import suite
+from bench.results import load_avg, machine, missing_keys, print_table, table_markdown
+from common.files import atomic_write_text
+
+DEFAULT_OUT = Path(__file__).resolve().parent / "results.json"
+
+
+def _merge(into: dict[str, Any], new: dict[str, Any]) -> None:
+    for k, v in new.items():
+        if isinstance(v, dict) and isinstance(into.get(k), dict) and k != "safety":
+            _merge(into[k], v)
+        else:
+            into[k] = v
+
+
+def _sections(only: list[str] | None) -> list[str]:
+    if not only:
+        return list(suite.SECTIONS)
+    out: list[str] = []
+    for key in only:
+        sec = suite.KEY_TO_SECTION.get(key.split(".")[0])
+        if sec is None:
+            known = ", ".join(sorted(suite.KEY_TO_SECTION))
+            raise SystemExit(f"python -m bench: error: --only {key}: unknown; use one of {known}")
+        if sec not in out:
+            out.append(sec)
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m bench", description=__doc__)
+    ap.add_argument("--quick", action="store_true", help="tiny configuration (smoke test)")
+    ap.add_argument("--only", action="append", metavar="KEY", help="run only this section")
+    ap.add_argument("--out", type=Path, default=DEFAULT_OUT, help="results file (JSON)")
+    ap.add_argument(
+        "--table-only", action="store_true", help="print the table of --out; run nothing"
+    )
+    ap.add_argument("--markdown", action="store_true", help="print the table as Markdown")
+    args = ap.parse_args(argv)
+    from common.logs import configure
+
+    configure("json", "warning")  # stdout is the table's
+    if args.table_only:
+        results = json.loads(args.out.read_text())
+    else:
+        sections = _sections(args.only)
+        cfg = suite.Config.quick() if args.quick else suite.Config()
+        results = {}
+        if args.only and args.out.exists():
+            try:
+                results = json.loads(args.out.read_text())
+            except ValueError:
+                results = {}
+        text, info = machine()
+        results.update(machine=text, machine_info=info, quick=args.quick)
+        notes = results.setdefault("notes", {})
+        times = results.setdefault("section_wall_s", {})
+        for name in sections:
+            t0 = time.perf_counter()
+            print(f"bench: {name} ...", file=sys.stderr, flush=True)
+            figs, sec_notes = suite.SECTIONS[name](cfg)
+            _merge(results, figs)
+            notes.update(sec_notes)
+            times[name] = round(time.perf_counter() - t0, 1)
+        results["load_avg_end"] = load_avg()
+        results["written_utc"] = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(args.out, json.dumps(results, indent=1, allow_nan=False) + "\n")
+    if args.markdown:
+        print(table_markdown(results))
+    else:
+        print_table(results)
+    missing = missing_keys(results)
+    if missing:
+        print(f"bench: missing or non-numeric keys: {', '.join(missing)}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

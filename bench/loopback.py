@@ -1,0 +1,198 @@
+"""Loopback benchmark: the real ``mas run --sim`` and a real RCS process over 127.0.0.1, in real
+time, at T_s = 20 ms, for ``cycles`` cycles (2000 or more).
+
+The MAS renders its simulated camera (50 fps), reads the emulated inclinometer and motor
+controller on ptys and sends a terrain packet every cycle; the RCS process runs the real
+``RcsCore`` (full supervisor), answers every terrain packet with a command at once and streams
+commands every T_s/2. The operator script weaves gently along a flat strip at 0.5 m/s. From
+the MAS's report:
+
+- ``rtt_ms``: terrain packet sent -> the first command answering it (its ``terrain_cycle``)
+  received by the MAS (``response_ms``: network both ways, the RCS's decode, supervisor and
+  encode, and both event loops' wake-ups);
+- ``lateness_ms``: cycle wake-up - deadline (``lateness_ms``);
+- ``compute_ms``: cycle wake-up -> packet sent (``cycle_compute_ms``: sensors read, laser line,
+  triangulation, both terrain models, the envelope, encode and send);
+- ``link_rtt_ms``: the link's own round trip (echo, minus the peer's hold time);
+- ``load_avg``: the 1-minute load average before and after (the machine is shared).
+
+``run(cycles, repeats)`` returns the median over repeats of each figure and every repeat's
+figures. The RCS is ``rcs run --headless --script`` when this build has it, else
+``bench.loopback_station`` (the same core and options).
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import contextlib
+import importlib.util
+import json
+import os
+import statistics
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from mas.daemon.probe import spawn_mas
+from protocol.keys import generate_key_file
+
+T_S = 0.02
+CAMERA_FPS = 50.0
+V_MPS = 0.5
+WEAVE_DPS = 10.0
+WEAVE_S = 4.0
+
+SCENARIO = """
+name = "bench-loopback"
+duration_s = {duration}
+seed = 7
+
+[terrain]
+size_m = [{length}, 8.0]
+resolution_m = 0.02
+origin_m = [-2.0, -4.0]
+
+[[terrain.feature]]
+kind = "noise"
+amplitude_m = 0.004
+wavelength_m = 0.3
+seed = 3
+"""
+
+
+def _scenario(duration_s: float) -> str:
+    text = SCENARIO.format(duration=duration_s, length=round(V_MPS * duration_s + 10.0, 1))
+    steps = ["[[operator]]\nt_s = 0.0\nv_mps = 0.0\nomega_dps = 0.0\n"]
+    t, sign = 0.5, 1.0
+    while t < duration_s:
+        steps.append(f"[[operator]]\nt_s = {t}\nv_mps = {V_MPS}\nomega_dps = {sign * WEAVE_DPS}\n")
+        t += WEAVE_S if t > 0.5 else WEAVE_S / 2  # half a weave first: stays near the centre
+        sign = -sign
+    return text + "\n" + "\n".join(steps)
+
+
+def rcs_command() -> list[str]:
+    """The RCS process: ``rcs run`` once the RCS daemon is in this build."""
+    if importlib.util.find_spec("rcs.commands.run") is not None:
+        return [sys.executable, "-m", "rcs.cli", "run", "--headless"]
+    return [sys.executable, "-m", "bench.loopback_station"]
+
+
+def _load_avg() -> float:
+    return round(os.getloadavg()[0], 2)
+
+
+async def _session(d: Path, key: Path, cycles: int, k: int) -> dict[str, Any]:
+    duration = round(cycles * T_S + 1.0, 2)
+    scenario = d / "loopback.toml"
+    scenario.write_text(_scenario(duration))
+    mas_cfg = d / "mas.toml"
+    mas_cfg.write_text(f"[link]\ncycle_period_s = {T_S}\n[camera]\nfps = {CAMERA_FPS}\n")
+    report = d / f"mas-report-{k}.json"
+    load_before = _load_avg()
+    with (d / "mas.log").open("ab") as err:
+        mas = await spawn_mas(
+            [
+                "--sim",
+                str(scenario),
+                "--config",
+                str(mas_cfg),
+                "--listen",
+                "127.0.0.1:0",
+                "--key",
+                str(key),
+                "--report",
+                str(report),
+                "--log-format",
+                "json",
+                "--log-level",
+                "warning",
+            ],
+            stderr=err.fileno(),
+        )
+        host, port = mas.address
+        rcs_cfg = d / "rcs.toml"
+        rcs_cfg.write_text(f'[link]\ncycle_period_s = {T_S}\npeer = "{host}:{port}"\n')
+        try:
+            rcs = await asyncio.create_subprocess_exec(
+                *rcs_command(),
+                "--config",
+                str(rcs_cfg),
+                "--peer",
+                f"{host}:{port}",
+                "--key",
+                str(key),
+                "--script",
+                str(scenario),
+                "--duration-s",
+                str(duration),
+                stdout=asyncio.subprocess.DEVNULL,
+                stderr=err.fileno(),
+            )
+            code = await asyncio.wait_for(rcs.wait(), duration + 60.0)
+        finally:
+            with contextlib.suppress(ProcessLookupError):
+                if "rcs" in locals() and rcs.returncode is None:
+                    rcs.kill()
+            await mas.terminate(20.0)
+    if code != 0:
+        tail = (d / "mas.log").read_text().splitlines()[-5:]
+        raise RuntimeError(f"the RCS process exited {code}: {tail}")
+    r: dict[str, Any] = json.loads(report.read_text())
+    return {
+        "cycles": r["cycles"],
+        "rtt_ms_p50": r["response_ms_p50"],
+        "rtt_ms_p99": r["response_ms_p99"],
+        "rtt_ms_max": r["response_ms_max"],
+        "responses": r["responses"],
+        "lateness_ms_p50": r["lateness_ms_p50"],
+        "lateness_ms_p99": r["lateness_ms_p99"],
+        "lateness_ms_max": r["lateness_ms_max"],
+        "compute_ms_p50": r["cycle_compute_ms_p50"],
+        "compute_ms_p99": r["cycle_compute_ms_p99"],
+        "compute_ms_max": r["cycle_compute_ms_max"],
+        "link_rtt_ms_p50": r["link"]["rtt_ms_p50"],
+        "link_rtt_ms_p99": r["link"]["rtt_ms_p99"],
+        "ta_ms_p99": r["ta_ms_p99"],
+        "deadline_misses": r["deadline_misses"],
+        "loop_stalls": r["loop_stalls"],
+        "load_avg_before": load_before,
+        "load_avg_after": _load_avg(),
+    }
+
+
+FIGURES = ("rtt_ms_p50", "rtt_ms_p99", "lateness_ms_p99", "compute_ms_p50", "compute_ms_p99")
+
+
+async def _run(cycles: int, repeats: int) -> dict[str, Any]:
+    runs = []
+    with tempfile.TemporaryDirectory(prefix="bench-loopback-") as tmp:
+        d = Path(tmp)
+        key = generate_key_file(d / "link.key")
+        for k in range(repeats):
+            runs.append(await _session(d, key, cycles, k))
+    out: dict[str, Any] = {
+        f: statistics.median(r[f] for r in runs if r[f] is not None) for f in FIGURES
+    }
+    out.update(
+        cycle_period_ms=T_S * 1e3,
+        camera_fps=CAMERA_FPS,
+        cycles=sum(r["cycles"] for r in runs),
+        rcs=" ".join(rcs_command()[2:]),
+        runs=runs,
+    )
+    return out
+
+
+def run(cycles: int = 2200, repeats: int = 2) -> dict[str, Any]:
+    return asyncio.run(_run(cycles, repeats))
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser(prog="python -m bench.loopback", description=__doc__)
+    ap.add_argument("--cycles", type=int, default=2200)
+    ap.add_argument("--repeats", type=int, default=2)
+    a = ap.parse_args()
+    print(json.dumps(run(a.cycles, a.repeats), indent=1))

@@ -1,0 +1,35 @@
+"""The MAS report's response times: each terrain packet to the first command answering it."""
+
+from __future__ import annotations
+
+import asyncio
+from pathlib import Path
+
+import pytest
+
+from mas.daemon.probe import ScriptedStation
+from protocol.keys import load_key
+from tests.daemon_mas.conftest import running_daemon
+
+pytestmark = pytest.mark.e2e
+
+
+async def test_report_counts_one_response_per_answered_packet(
+    flat_scenario: Path, key_file: Path
+) -> None:
+    """A station streaming commands answers packets within its T_s/2 stream period; the report
+    has one response per answered packet, never more than the packets sent."""
+    async with running_daemon(flat_scenario, key_file) as d:
+        assert d.listening is not None and d.core is not None
+        st = ScriptedStation(load_key(key_file), d.listening)
+        await st.start()
+        try:
+            await st.wait_for(lambda: st.established, 5, "handshake")
+            await asyncio.sleep(1.0)
+        finally:
+            await st.close()
+        report = d.report()
+    assert report is not None
+    assert 5 <= report["responses"] <= report["cycles"]
+    # the stream's half period (50 ms) plus slack for a shared machine
+    assert 0.0 <= report["response_ms_p50"] <= report["response_ms_max"] <= 50.0 + 200.0
