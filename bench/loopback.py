@@ -128,6 +128,11 @@ async def _session(d: Path, key: Path, cycles: int, k: int) -> dict[str, Any]:
                 str(scenario),
                 "--duration-s",
                 str(duration),
+                *(
+                    ["--report", str(d / f"rcs-report-{k}.json")]
+                    if "loopback_station" in " ".join(rcs_command())
+                    else []
+                ),
                 stdout=asyncio.subprocess.DEVNULL,
                 stderr=err.fileno(),
             )
@@ -141,6 +146,8 @@ async def _session(d: Path, key: Path, cycles: int, k: int) -> dict[str, Any]:
         tail = (d / "mas.log").read_text().splitlines()[-5:]
         raise RuntimeError(f"the RCS process exited {code}: {tail}")
     r: dict[str, Any] = json.loads(report.read_text())
+    rcs_rep = d / f"rcs-report-{k}.json"
+    station = json.loads(rcs_rep.read_text()) if rcs_rep.exists() else {}
     return {
         "cycles": r["cycles"],
         "rtt_ms_p50": r["response_ms_p50"],
@@ -158,6 +165,10 @@ async def _session(d: Path, key: Path, cycles: int, k: int) -> dict[str, Any]:
         "ta_ms_p99": r["ta_ms_p99"],
         "deadline_misses": r["deadline_misses"],
         "loop_stalls": r["loop_stalls"],
+        "rcs_receive_us_p50": station.get("receive_us_p50"),
+        "rcs_receive_us_p99": station.get("receive_us_p99"),
+        "down_ms_p50": station.get("down_ms_p50"),
+        "down_ms_p99": station.get("down_ms_p99"),
         "load_avg_before": load_before,
         "load_avg_after": _load_avg(),
     }

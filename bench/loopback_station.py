@@ -46,6 +46,7 @@ class StationEndpoint(asyncio.DatagramProtocol):
         self._timer: asyncio.TimerHandle | None = None
         self._timer_at: float | None = None
         self.decide_ns: list[int] = []
+        self.down_ms: list[float] = []
 
     def connection_made(self, transport: asyncio.BaseTransport) -> None:
         self._transport = cast(asyncio.DatagramTransport, transport)
@@ -55,9 +56,14 @@ class StationEndpoint(asyncio.DatagramProtocol):
         now = self._now()
         self._intent(now)
         t = time.perf_counter_ns()
+        before = self.core.latest
         self.core.receive_datagram(data, addr, now)
         self.decide_ns.append(time.perf_counter_ns() - t)
         self.flush(now)
+        rx = self.core.latest
+        if rx is not None and rx is not before:
+            # both processes read CLOCK_MONOTONIC: the packet's own send time gives the one-way delay
+            self.down_ms.append((now - rx.telemetry.mas_time_s) * 1e3)
 
     def error_received(self, exc: Exception) -> None:  # the MAS not up yet, or gone
         pass
@@ -127,6 +133,7 @@ async def run_station(
     ep.close()
     st = core.link.stats()
     decide = sorted(ep.decide_ns)
+    down = sorted(ep.down_ms)
     return {
         "decisions": core.stats.decisions,
         "commands_sent": core.stats.commands_sent,
@@ -134,6 +141,8 @@ async def run_station(
         "link_losses": core.stats.link_losses,
         "link": st.report(),
         "receive_us_p50": round(decide[len(decide) // 2] / 1e3, 1) if decide else None,
+        "down_ms_p50": round(down[len(down) // 2], 3) if down else None,
+        "down_ms_p99": round(down[int(0.99 * (len(down) - 1))], 3) if down else None,
         "receive_us_p99": round(decide[int(0.99 * (len(decide) - 1))] / 1e3, 1) if decide else None,
     }
 

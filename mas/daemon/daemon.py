@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import gc
 import signal
 import sys
 import time
@@ -246,6 +247,10 @@ class MasDaemon:
         )
         if self.opts.unsafe:
             log.warning("safety envelope disabled (--unsafe): nothing on the robot limits commands")
+        # everything built so far lives until exit: out of the collector's way, so a full
+        # collection while running scans only what the cycles allocate (shorter GC pauses)
+        gc.collect()
+        gc.freeze()
         if self.opts.ready_line:
             try:
                 print(f"MAS_LISTENING {where}", flush=True)

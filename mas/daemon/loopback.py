@@ -10,8 +10,10 @@ interface differs).
   real RoboteQ driver on the pty's path.
 - Inclinometer: ``sim.emulators.inclinometer.InclinometerEmulator`` (3DM-GX1 or MIP) on a pty,
   fed with the world's simulated inclinometer reading; the MAS's real driver reads it.
-- Camera: ``mas.camera.SimSource`` rendering ``world.camera_frame()`` at the current true pose
-  in its capture thread.
+- Camera: ``mas.camera.SimSource`` rendering the world at the current true pose. Its capture
+  thread hands the pose to a renderer in a child process (``mas.daemon.render_process``) and
+  waits for the image, as a real camera's thread waits in the kernel: the 1.5-2 ms of rendering
+  never holds the MAS's interpreter.
 - The scenario's ``[[fault]]``s on the world's clock: ``camera_stall`` (the renderer returns
   None), ``imu_unplug`` (the emulator's pty master closes; it replugs when the fault ends),
   ``link_drop`` (``link_blocked()``: the UDP adapter drops everything both ways).
@@ -36,6 +38,7 @@ from numpy.typing import NDArray
 
 from mas.config import MasConfig
 from mas.core import MasCore
+from mas.daemon.render_process import RenderProcess
 from mas.inclinometer.mount import Mount
 from sim.emulators.inclinometer import InclinometerEmulator
 from sim.emulators.motor_controller import PtyMotorController
@@ -79,6 +82,8 @@ class Loopback:
         self._timing: list[tuple[float, float, float]] = []  # stops being timed (ref, d0, v0)
         self.stops: list[StopRecord] = []
         self.drive_calls = 0
+        self.renderer: RenderProcess | None = None
+        self._render_failure_logged = False
 
     # --- set-up --------------------------------------------------------------------------------
 
@@ -127,15 +132,27 @@ class Loopback:
         """One camera model on both sides of the simulated lens (as the virtual-time runner)."""
         r = self.scenario.render
         assert self.world.camera is not None
-        self.world.camera.head = core.head_for(r.width_px, r.height_px)
+        head = core.head_for(r.width_px, r.height_px)
+        self.world.camera.head = head
+        if self.renderer is None:
+            self.renderer = RenderProcess(self.scenario, head)
 
     # --- what the drivers see ------------------------------------------------------------------
 
     def render(self, now: float) -> NDArray[np.uint8] | None:
         """The camera's frame (called from the capture thread); None during camera_stall."""
         del now  # the frame shows the world as it is now
-        frame = self.world.camera_frame()
-        return None if frame is None else frame.image
+        world = self.world
+        if "camera_stall" in world.faults():
+            return None
+        if self.renderer is None:  # not attached to a core (tests of the world alone)
+            frame = world.camera_frame()
+            return None if frame is None else frame.image
+        image = self.renderer.render(world.state)
+        if image is None and not self._render_failure_logged:
+            self._render_failure_logged = True
+            log.error("sim camera: renderer process failed", reason=self.renderer.failed)
+        return image
 
     def link_blocked(self) -> bool:
         return not self.world.link_up
@@ -258,6 +275,9 @@ class Loopback:
         return self.world.finish(reason)  # type: ignore[arg-type]
 
     async def close(self) -> None:
+        if self.renderer is not None:
+            await asyncio.to_thread(self.renderer.close)
+            self.renderer = None
         if self.imu is not None:
             with contextlib.suppress(Exception):
                 await self.imu.stop()
