@@ -43,6 +43,7 @@ CAMERA_FPS = 50.0
 V_MPS = 0.5
 WEAVE_DPS = 10.0
 WEAVE_S = 4.0
+RT_PRIORITY = 20
 
 SCENARIO = """
 name = "bench-loopback"
@@ -84,7 +85,28 @@ def _load_avg() -> float:
     return round(os.getloadavg()[0], 2)
 
 
-async def _session(d: Path, key: Path, cycles: int, k: int) -> dict[str, Any]:
+def cpu_times() -> tuple[int, int]:
+    """(steal, total) jiffies of all CPUs (/proc/stat): a virtual machine's vCPUs are sometimes
+    descheduled by the host (steal), which no priority inside the guest can prevent."""
+    try:
+        fields = [int(x) for x in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]]
+    except (OSError, ValueError):
+        return 0, 0
+    return (fields[7] if len(fields) > 7 else 0), sum(fields[:8])
+
+
+def steal_pct(before: tuple[int, int], after: tuple[int, int]) -> float | None:
+    total = after[1] - before[1]
+    return round(100.0 * (after[0] - before[0]) / total, 2) if total > 0 else None
+
+
+def _realtime(pid: int, priority: int) -> None:
+    """SCHED_FIFO for a process's main thread (its event loop), as a robot's unit would set
+    (systemd CPUSchedulingPolicy=fifo): what remains is the daemons' own latency."""
+    os.sched_setscheduler(pid, os.SCHED_FIFO, os.sched_param(priority))
+
+
+async def _session(d: Path, key: Path, cycles: int, k: int, rt_priority: int = 0) -> dict[str, Any]:
     duration = round(cycles * T_S + 1.0, 2)
     scenario = d / "loopback.toml"
     scenario.write_text(_scenario(duration))
@@ -92,6 +114,7 @@ async def _session(d: Path, key: Path, cycles: int, k: int) -> dict[str, Any]:
     mas_cfg.write_text(f"[link]\ncycle_period_s = {T_S}\n[camera]\nfps = {CAMERA_FPS}\n")
     report = d / f"mas-report-{k}.json"
     load_before = _load_avg()
+    cpu_before = cpu_times()
     with (d / "mas.log").open("ab") as err:
         mas = await spawn_mas(
             [
@@ -113,6 +136,8 @@ async def _session(d: Path, key: Path, cycles: int, k: int) -> dict[str, Any]:
             stderr=err.fileno(),
         )
         host, port = mas.address
+        if rt_priority:
+            _realtime(mas.proc.pid, rt_priority)
         rcs_cfg = d / "rcs.toml"
         rcs_cfg.write_text(f'[link]\ncycle_period_s = {T_S}\npeer = "{host}:{port}"\n')
         try:
@@ -136,6 +161,8 @@ async def _session(d: Path, key: Path, cycles: int, k: int) -> dict[str, Any]:
                 stdout=asyncio.subprocess.DEVNULL,
                 stderr=err.fileno(),
             )
+            if rt_priority:
+                _realtime(rcs.pid, rt_priority)
             code = await asyncio.wait_for(rcs.wait(), duration + 60.0)
         finally:
             with contextlib.suppress(ProcessLookupError):
@@ -169,21 +196,27 @@ async def _session(d: Path, key: Path, cycles: int, k: int) -> dict[str, Any]:
         "rcs_receive_us_p99": station.get("receive_us_p99"),
         "down_ms_p50": station.get("down_ms_p50"),
         "down_ms_p99": station.get("down_ms_p99"),
+        "rt_priority": rt_priority,
         "load_avg_before": load_before,
         "load_avg_after": _load_avg(),
+        "steal_pct": steal_pct(cpu_before, cpu_times()),
     }
 
 
 FIGURES = ("rtt_ms_p50", "rtt_ms_p99", "lateness_ms_p99", "compute_ms_p50", "compute_ms_p99")
 
 
-async def _run(cycles: int, repeats: int) -> dict[str, Any]:
+async def _run(cycles: int, repeats: int, rt_repeats: int) -> dict[str, Any]:
     runs = []
+    rt_runs = []
     with tempfile.TemporaryDirectory(prefix="bench-loopback-") as tmp:
         d = Path(tmp)
         key = generate_key_file(d / "link.key")
-        for k in range(repeats):
-            runs.append(await _session(d, key, cycles, k))
+        for k in range(max(repeats, rt_repeats)):  # interleaved: the load hits both alike
+            if k < repeats:
+                runs.append(await _session(d, key, cycles, k))
+            if k < rt_repeats:
+                rt_runs.append(await _session(d, key, cycles, 100 + k, RT_PRIORITY))
     out: dict[str, Any] = {
         f: statistics.median(r[f] for r in runs if r[f] is not None) for f in FIGURES
     }
@@ -194,16 +227,36 @@ async def _run(cycles: int, repeats: int) -> dict[str, Any]:
         rcs=" ".join(rcs_command()[2:]),
         runs=runs,
     )
+    if rt_runs:
+        out["realtime"] = {
+            **{f: statistics.median(r[f] for r in rt_runs if r[f] is not None) for f in FIGURES},
+            "rt_priority": RT_PRIORITY,
+            "runs": rt_runs,
+        }
     return out
 
 
-def run(cycles: int = 2200, repeats: int = 2) -> dict[str, Any]:
-    return asyncio.run(_run(cycles, repeats))
+def run(cycles: int = 2200, repeats: int = 2, rt_repeats: int = 0) -> dict[str, Any]:
+    """``rt_repeats`` more sessions with both daemons' loop threads at SCHED_FIFO (skipped
+    where the system refuses it): how much of the tail is the shared machine's load."""
+    if rt_repeats and not _can_realtime():
+        rt_repeats = 0
+    return asyncio.run(_run(cycles, repeats, rt_repeats))
+
+
+def _can_realtime() -> bool:
+    try:
+        _realtime(0, RT_PRIORITY)
+    except (OSError, AttributeError):
+        return False
+    os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+    return True
 
 
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(prog="python -m bench.loopback", description=__doc__)
     ap.add_argument("--cycles", type=int, default=2200)
     ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument("--rt-repeats", type=int, default=0, help="sessions at SCHED_FIFO")
     a = ap.parse_args()
-    print(json.dumps(run(a.cycles, a.repeats), indent=1))
+    print(json.dumps(run(a.cycles, a.repeats, a.rt_repeats), indent=1))

@@ -32,6 +32,7 @@ class Config:
     terrain_passes: int = 5
     loopback_cycles: int = 2200  # at T_s = 20 ms, per repeat
     loopback_repeats: int = 2
+    loopback_rt_repeats: int = 1  # one more session at SCHED_FIFO: the load's share of the tail
     sim_speed_repeats: int = 3
     sim_speed_duration_s: float | None = None  # None: the whole scenario
     hazardous: int = 100
@@ -48,6 +49,7 @@ class Config:
             terrain_passes=1,
             loopback_cycles=150,
             loopback_repeats=1,
+            loopback_rt_repeats=0,
             sim_speed_repeats=1,
             sim_speed_duration_s=2.0,
             hazardous=2,
@@ -127,10 +129,18 @@ def loopback(cfg: Config) -> tuple[Figures, Notes]:
     """The real MAS and RCS processes over 127.0.0.1 at T_s = 20 ms (bench.loopback)."""
     from bench import loopback as lb
 
-    r = lb.run(cfg.loopback_cycles, cfg.loopback_repeats)
+    r = lb.run(cfg.loopback_cycles, cfg.loopback_repeats, cfg.loopback_rt_repeats)
     runs = r.pop("runs")
     loads = [x["load_avg_before"] for x in runs] + [x["load_avg_after"] for x in runs]
-    load = f"load {min(loads)}-{max(loads)}"
+    steal = [x["steal_pct"] for x in runs if x["steal_pct"] is not None]
+    load = f"load {min(loads)}-{max(loads)}" + (f", steal {max(steal)} %" if steal else "")
+    rt = r.get("realtime")
+    rt_note = (
+        f"; at SCHED_FIFO: rtt p99 {rt['rtt_ms_p99']}, lateness p99 {rt['lateness_ms_p99']}, "
+        f"compute p99 {rt['compute_ms_p99']}"
+        if rt
+        else ""
+    )
     figs: Figures = {
         "mas_cycle_compute_ms_p99": r["compute_ms_p99"],
         "mas_cycle_compute_ms_p50": r["compute_ms_p50"],
@@ -156,7 +166,7 @@ def loopback(cfg: Config) -> tuple[Figures, Notes]:
         "loopback.lateness_ms_p99": (
             "runs "
             + "/".join(str(x["lateness_ms_p99"]) for x in runs)
-            + f"; misses {sum(x['deadline_misses'] for x in runs)}; {load}"
+            + f"; misses {sum(x['deadline_misses'] for x in runs)}; {load}{rt_note}"
         ),
     }
     return figs, notes
