@@ -73,6 +73,11 @@ CORE_MODULES = [
     "mas.perception.triangulation",
     "mas.perception.calibration",
     "mas.calibrate.toml_writer",
+    "rcs.core",
+    "rcs.daemon.status",
+    "rcs.daemon.accounting",
+    "rcs.daemon.cycle_record",
+    "rcs.daemon.demo_report",
 ]
 FORBIDDEN = ["asyncio", "socket", "serial", "cv2", "evdev", "selectors"]
 

@@ -1,0 +1,1 @@
+"""The operator console: a rich Live terminal UI over one RCS run, with keyboard driving."""

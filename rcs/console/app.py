@@ -1,0 +1,89 @@
+"""The console around a run: a rich Live display redrawn at each refresh, and the keys.
+
+Keyboard driving goes to the KeyboardInput; the console's own keys are ``q`` (quit: the robot
+gets a zero command and stops) and ``r`` (reset a latched joystick e-stop, stick at neutral;
+with the keyboard ``r`` is the keyboard's own reset). Log lines are printed above the display
+(rich redirects stderr while it is live), so they never tear it.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import sys
+from typing import IO, Any
+
+from rich.console import Console
+from rich.live import Live
+
+from rcs.console.terminal import CTRL_C, RawTerminal
+from rcs.console.view import render
+from rcs.daemon.app import RcsRun, RunResult
+from rcs.daemon.operator import JoystickInput, KeyboardInput
+from rcs.input.keyboard import decode_keys
+
+
+class CurrentStderr:
+    """A stream that writes to whatever ``sys.stderr`` is now (rich swaps it while live)."""
+
+    def write(self, s: str) -> int:
+        return sys.stderr.write(s)
+
+    def flush(self) -> None:
+        sys.stderr.flush()
+
+    def isatty(self) -> bool:
+        return sys.__stderr__.isatty() if sys.__stderr__ is not None else False
+
+
+def on_keys(run: RcsRun, stop: asyncio.Event, data: bytes, now: float) -> list[str]:
+    """Handle the bytes the terminal delivered; returns the key names seen."""
+    if not data or CTRL_C in data:
+        stop.set()  # the terminal is gone or Ctrl-C arrived as a byte: stop driving
+        return ["ctrl-c"] if data else []
+    op = run.operator
+    if isinstance(op, KeyboardInput):
+        keys = op.feed(data, now)
+    else:
+        keys = decode_keys(data)
+        if "r" in keys and isinstance(op, JoystickInput):
+            op.reset_estop()
+    if "q" in keys:
+        stop.set()
+    return keys
+
+
+async def run_console(
+    run: RcsRun,
+    stop: asyncio.Event,
+    *,
+    duration_s: float | None = None,
+    connect_timeout_s: float | None = None,
+    file: IO[str] | None = None,
+    terminal: bool = True,
+) -> RunResult:
+    """Drive ``run`` under the live console until stopped (q, Ctrl-C, duration, signal)."""
+    loop = asyncio.get_running_loop()
+    console = Console(file=file) if file is not None else Console()
+    term = RawTerminal() if terminal else None
+
+    def keys(data: bytes) -> None:
+        on_keys(run, stop, data, loop.time())
+
+    live_kw: dict[str, Any] = {"auto_refresh": False, "console": console}
+    with Live(render(run), redirect_stderr=file is None, **live_kw) as live:
+
+        def redraw(r: RcsRun) -> None:
+            live.update(render(r), refresh=True)
+
+        if term is not None:
+            with term:
+                term.attach(loop, keys)
+                return await run.run(
+                    stop,
+                    duration_s=duration_s,
+                    connect_timeout_s=connect_timeout_s,
+                    on_refresh=redraw,
+                )
+        return await run.run(
+            stop, duration_s=duration_s, connect_timeout_s=connect_timeout_s, on_refresh=redraw
+        )

@@ -1,0 +1,160 @@
+"""The RCS's UDP adapter: datagrams and timers for the sans-IO RcsCore, on asyncio.
+
+It feeds received datagrams and ``loop.time()`` to the core, sends what the core's link queues
+(``core.link.datagrams_to_send``) on a connected UDP socket, and keeps one ``loop.call_at``
+timer armed at ``core.get_timer()`` (link timers and the command stream every T_s/2). Before
+every core call it runs ``before(now)``, which sets the operator's intent for that instant, so
+each decision uses the input as it is at that moment. Nothing from the network, and no bug in a
+hook, escapes into the event loop: errors are counted and logged, and the timer is re-armed.
+"""
+
+from __future__ import annotations
+
+import asyncio
+from collections.abc import Callable
+from typing import cast
+
+import structlog
+
+from protocol.events import Address
+from protocol.udp import LinkSocketError
+from rcs.core import RcsCore
+
+log = structlog.get_logger(__name__)
+
+
+class RcsEndpoint(asyncio.DatagramProtocol):
+    """The RcsCore on a UDP socket connected to the MAS. Create with :func:`open_endpoint`."""
+
+    def __init__(
+        self,
+        core: RcsCore,
+        peer: Address,
+        *,
+        before: Callable[[float], None] | None = None,
+        after: Callable[[float], None] | None = None,
+    ) -> None:
+        self.core = core
+        self.peer = peer
+        self._before = before
+        self._after = after
+        self._transport: asyncio.DatagramTransport | None = None
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._timer: asyncio.TimerHandle | None = None
+        self._timer_at: float | None = None
+        self.socket_errors = 0
+        self.internal_errors = 0
+        self.closed = False
+
+    # --- asyncio callbacks ----------------------------------------------------------------------
+
+    def connection_made(self, transport: asyncio.BaseTransport) -> None:
+        self._transport = cast(asyncio.DatagramTransport, transport)
+        self._loop = asyncio.get_running_loop()
+
+    def datagram_received(self, data: bytes, addr: Address) -> None:
+        now = self.now()
+        self._guarded(lambda: self.core.receive_datagram(data, addr, now), now)
+
+    def error_received(self, exc: Exception) -> None:
+        # ICMP port unreachable while the MAS is down: normal, the link times out by itself
+        self.socket_errors += 1
+        log.debug("rcs_socket_error", error=str(exc))
+
+    def connection_lost(self, exc: Exception | None) -> None:
+        self._cancel_timer()
+        self._transport = None
+
+    # --- API --------------------------------------------------------------------------------
+
+    def now(self) -> float:
+        loop = self._loop or asyncio.get_running_loop()
+        return loop.time()
+
+    def start(self) -> float:
+        """Start the handshake; returns the start time on the loop's clock."""
+        now = self.now()
+        self._guarded(lambda: self.core.connect(now), now)
+        return now
+
+    def close(self) -> None:
+        self.closed = True
+        self._cancel_timer()
+        if self._transport is not None:
+            self._transport.close()
+            self._transport = None
+
+    # --- internals ----------------------------------------------------------------------------
+
+    def _guarded(self, call: Callable[[], None], now: float) -> None:
+        try:
+            if self._before is not None:
+                self._before(now)
+            call()
+            if self._after is not None:
+                self._after(now)
+        except Exception:  # a bug must not stop the command stream; the MAS watchdog is the net
+            self.internal_errors += 1
+            log.exception("rcs_core_call_failed")
+        self._pump(now)
+
+    def _on_timer(self) -> None:
+        self._timer = None
+        self._timer_at = None
+        now = self.now()
+        self._guarded(lambda: self.core.handle_timer(now), now)
+
+    def _pump(self, now: float) -> None:
+        transport = self._transport
+        try:
+            out = self.core.link.datagrams_to_send(now)
+        except Exception:
+            self.internal_errors += 1
+            log.exception("rcs_link_send_failed")
+            out = []
+        for data, _addr in out:
+            if transport is None or self.closed:
+                break
+            try:
+                transport.sendto(data)
+            except OSError as e:
+                self.socket_errors += 1
+                log.debug("rcs_send_failed", error=str(e))
+        self._arm_timer()
+
+    def _arm_timer(self) -> None:
+        if self.closed:
+            return
+        when = self.core.get_timer()
+        if when == self._timer_at and self._timer is not None:
+            return
+        self._cancel_timer()
+        if when is not None and self._loop is not None and self._transport is not None:
+            self._timer = self._loop.call_at(when, self._on_timer)
+            self._timer_at = when
+
+    def _cancel_timer(self) -> None:
+        if self._timer is not None:
+            self._timer.cancel()
+        self._timer = None
+        self._timer_at = None
+
+
+async def open_endpoint(
+    core: RcsCore,
+    peer: tuple[str, int],
+    *,
+    before: Callable[[float], None] | None = None,
+    after: Callable[[float], None] | None = None,
+) -> RcsEndpoint:
+    """A connected UDP socket to the MAS at ``peer`` driving ``core`` (not started yet)."""
+    loop = asyncio.get_running_loop()
+    ep = RcsEndpoint(core, peer, before=before, after=after)
+    try:
+        await loop.create_datagram_endpoint(lambda: ep, remote_addr=peer)
+    except OSError as e:
+        raise LinkSocketError(
+            f"cannot reach {peer[0]}:{peer[1]}: {e.strerror or e}; check --peer / [link] peer "
+            "(HOST:PORT of the MAS)"
+        ) from None
+    return ep
