@@ -12,14 +12,18 @@ import asyncio
 import sys
 from typing import IO, Any
 
+import structlog
 from rich.console import Console
 from rich.live import Live
+from rich.text import Text
 
 from rcs.console.terminal import CTRL_C, RawTerminal
 from rcs.console.view import render
 from rcs.daemon.app import RcsRun, RunResult
 from rcs.daemon.operator import JoystickInput, KeyboardInput
 from rcs.input.keyboard import decode_keys
+
+log = structlog.get_logger(__name__)
 
 
 class CurrentStderr:
@@ -73,7 +77,12 @@ async def run_console(
     with Live(render(run), redirect_stderr=file is None, **live_kw) as live:
 
         def redraw(r: RcsRun) -> None:
-            live.update(render(r), refresh=True)
+            try:
+                view: Any = render(r)
+            except Exception as e:  # a display bug must not stop the command stream
+                log.exception("console_render_failed")
+                view = Text(f"display error ({e}); status: {r.status_line()}", "bold red")
+            live.update(view, refresh=True)
 
         if term is not None:
             with term:

@@ -20,6 +20,7 @@ from rich.text import Text
 from protocol.messages import FaultFlag
 from rcs.daemon.app import RcsRun
 from rcs.haptics.spring import SpringParams
+from vehicle import VehicleParams
 from vehicle.prediction import SampleFlag, TerrainStatus
 from vehicle.stability import bounds_at
 
@@ -175,19 +176,19 @@ def render(run: RcsRun) -> RenderableType:
             f"  unknown at {pr.unknown_distance_m:.2f} m  known behind {pr.known_behind_m:.2f} m"
         )
         samples = Table(box=None, padding=(0, 1), show_edge=False)
-        for name in ("d [m]", "roll", "pitch", "Table 2", "Table 3", "flags"):
+        for name in ("d (m)", "roll", "pitch", "Table 2", "Table 3", "flags"):
             samples.add_column(
-                name, justify="right" if name in ("d [m]", "roll", "pitch") else "left"
+                name, justify="right" if name in ("d (m)", "roll", "pitch") else "left"
             )
         ph = p.with_cg_height(t.cg_height_m) if t.cg_height_m > 0 else p
         for s in pr.samples:
-            bd = bounds_at(ph, s.roll_rad, s.pitch_rad, abs(t.v_mps), max(0.0, s.distance_m))
+            case, region = _classify(ph, s.roll_rad, s.pitch_rad, t.v_mps)
             samples.add_row(
                 f"{s.distance_m:+.2f}",
                 f"{deg(s.roll_rad):+.1f}",
                 f"{deg(s.pitch_rad):+.1f}",
-                bd.pitch_case.value,
-                bd.roll_region.value + (" static no-go" if bd.static_nogo else ""),
+                case,
+                region,
                 _flags(int(s.flags)),
             )
         rows.add_row("Terrain", Group(head, samples) if pr.samples else head)
@@ -232,6 +233,15 @@ def render(run: RcsRun) -> RenderableType:
     title = f"turnover-guard RCS  mode {core.mode.value}  peer {run.peer_text}"
     border = "red" if any(a.level == "error" for a in run.alarms) else "blue"
     return Panel(rows, title=title, subtitle=keys, border_style=border)
+
+
+def _classify(p: VehicleParams, roll: float, pitch: float, v_mps: float) -> tuple[str, str]:
+    """Table 2 case and Table 3 region of one sample, eq 29 at D_tr as in the paper."""
+    try:
+        bd = bounds_at(p, roll, pitch, abs(v_mps))
+    except (ArithmeticError, ValueError):
+        return "?", "?"
+    return bd.pitch_case.value, bd.roll_region.value + (" static no-go" if bd.static_nogo else "")
 
 
 def _ms(s: float | None) -> float | None:
