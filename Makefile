@@ -27,9 +27,10 @@ unit: setup
 
 test: lint typecheck unit
 
+# The loopback demo (DESIGN.md §6): mas run --sim as a child, the scripted operator of the
+# paper's Path 2 over 127.0.0.1 in real time; prints the summary, writes the report and plots.
 demo: setup
-	@echo "Loopback demo not built yet: showing the stability model on the paper's worked case."
-	$(BIN)/rcs bounds --roll-deg 20 --pitch-deg 10 --v-mps 0.5 --cg-height-m 0.70
+	$(BIN)/rcs demo --scenario sim/scenarios/path2.toml --headless --report out/demo-report.json --plots out/demo-plots --log-level error
 
 bench: setup
 	$(BIN)/python -m bench
