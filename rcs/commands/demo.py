@@ -160,7 +160,9 @@ def _run(args: argparse.Namespace, s: DemoSettings) -> int:
 
     try:
         outcome = asyncio.run(run_demo(s, make_input, drive, after))
-    except KeyboardInterrupt:  # Ctrl-C before the run started: nothing to report
+    except KeyboardInterrupt:  # Ctrl-C while the MAS was starting: no run to report on
+        if args.report:
+            write_demo_report(Path(args.report), _not_started(s))
         print("rcs demo: interrupted before the run started", flush=True)
         return EXIT_INTERRUPTED
     if args.report:
@@ -174,6 +176,24 @@ def _run(args: argparse.Namespace, s: DemoSettings) -> int:
     if outcome.interrupted:
         return EXIT_INTERRUPTED
     return EXIT_FAIL if outcome.error else EXIT_OK
+
+
+def _not_started(s: DemoSettings) -> dict[str, object]:
+    from rcs.daemon.demo_report import build_demo_report
+
+    return build_demo_report(
+        scenario=s.scenario_name,
+        supervisor=s.mode,
+        scenario_duration_s=s.scenario_duration_s,
+        mas_report=None,
+        restricted_s=0.0,
+        stopped_s=0.0,
+        link={},
+        rcs={},
+        interrupted=True,
+        reached_duration=False,
+        error="interrupted before the run started",
+    )
 
 
 def _plots(outcome: DemoOutcome, terrain: object, out_dir: str) -> list[str]:

@@ -141,7 +141,10 @@ def render(run: RcsRun) -> RenderableType:
         rows.add_row("Command", Text("no decision yet", "dim"))
     held = "deadman held" if it.deadman else "deadman released"
     arm = "armed" if core.armed else "not armed (neutral + deadman re-enables)"
-    rows.add_row("Operator", Text(f"{run.operator.kind}: {held}, {arm}"))
+    op = Text(f"{run.operator.kind}: {held}, {arm}")
+    if run.holding:
+        op.append("  holding zero until the robot confirms it is enabled", "yellow")
+    rows.add_row("Operator", op)
 
     # robot
     if rx is not None and t is not None:

@@ -5,7 +5,8 @@ It speaks the same CLI contract as ``mas run --sim`` as far as the RCS uses it (
 ``--key``, ``--report``, ``--max-duration-s``; the rest is accepted and ignored), prints
 ``MAS_LISTENING HOST:PORT`` when ready and writes a report on exit (SIGTERM included). Extra
 test knobs: ``--die-after-s`` (exit 3 without a report, as a crash), ``--ignore-sigterm``,
-``--turnover-after-s`` (end the run by itself with a turnover in the report).
+``--turnover-after-s`` (end the run by itself with a turnover in the report), ``--pid-file``,
+``--delay-ready-s`` (a slow start).
 
     python -m tests.daemon_rcs.fake_mas run --sim X --listen 127.0.0.1:0 --key K --report R
 """
@@ -22,7 +23,7 @@ import sys
 from dataclasses import dataclass, field
 from typing import Any
 
-from common.files import atomic_write_json
+from common.files import atomic_write_json, atomic_write_text
 from mas.command_gate import CommandGate, GateCommand, Latch
 from mas.motors.kinematics import TwistLimiter
 from protocol.events import Connected, ConnectionLost, MessageReceived
@@ -243,6 +244,7 @@ def _parse(argv: list[str]) -> argparse.Namespace:
     p.add_argument("--ignore-sigterm", action="store_true")
     p.add_argument("--turnover-after-s", type=float)
     p.add_argument("--pid-file")
+    p.add_argument("--delay-ready-s", type=float, default=0.0)
     return p.parse_args(argv)
 
 
@@ -251,8 +253,8 @@ async def _amain(args: argparse.Namespace) -> int:
     mas = FakeMas(load_key(args.key))
     addr = await mas.start((host, int(port_s)))
     if args.pid_file:
-        with open(args.pid_file, "w") as f:
-            f.write(str(os.getpid()))
+        atomic_write_text(args.pid_file, str(os.getpid()))
+    await asyncio.sleep(args.delay_ready_s)  # a slow start (tests: Ctrl-C while it starts)
     print(f"MAS_LISTENING {addr[0]}:{addr[1]}", flush=True)
     loop = asyncio.get_running_loop()
     stop = asyncio.Event()

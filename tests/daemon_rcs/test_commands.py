@@ -253,3 +253,24 @@ def _dead_soon(pid: int, timeout_s: float = 10.0) -> bool:
             return True
         time.sleep(0.05)
     return False
+
+
+def test_demo_ctrl_c_while_the_mas_starts(tmp_path):
+    """Ctrl-C before the MAS is ready: the child is stopped, exit 130, the report says so."""
+    pid_file = tmp_path / "mas.pid"
+    argv, report = demo(tmp_path, mas_args=f"--pid-file {pid_file} --delay-ready-s 20")
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen(argv, cwd=ROOT, env=env, stdout=subprocess.PIPE, text=True)
+    try:
+        end = time.monotonic() + 30
+        while not pid_file.exists() and time.monotonic() < end:
+            time.sleep(0.05)
+        mas_pid = int(pid_file.read_text())
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=30)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130 and "interrupted before the run started" in out
+    assert _dead_soon(mas_pid)
+    r = json.loads(report.read_text())
+    assert r["end_reason"] == "interrupted" and r["turnover"] is None

@@ -28,15 +28,27 @@ class Capture(FaultModel):
 
 
 def flood(port: int, datagrams: list[bytes]) -> None:
-    """Send them paced (20 per 5 ms), so the kernel's receive buffer does not drop them."""
+    """Send them paced (10 per 5 ms), so the kernel's receive buffer rarely overflows."""
     s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
         for i, d in enumerate(datagrams):
             s.sendto(d, ("127.0.0.1", port))
-            if i % 20 == 19:
+            if i % 10 == 9:
                 time.sleep(0.005)
     finally:
         s.close()
+
+
+def udp_drops(port: int) -> int:
+    """Datagrams the kernel dropped at the socket bound to 127.0.0.1:port (receive buffer full:
+    the MAS never saw them), from /proc/net/udp's drops column."""
+    want = f"0100007F:{port:04X}"
+    with open("/proc/net/udp") as f:
+        for line in f.readlines()[1:]:
+            cols = line.split()
+            if cols[1] == want:
+                return int(cols[-1])
+    return 0
 
 
 def garbage(captured: list[bytes], rng: random.Random) -> list[bytes]:
@@ -56,6 +68,7 @@ async def test_floods_are_rejected_nothing_moves_and_the_mas_stays_up(procs, key
     ones: all rejected and counted, no command applied, the robot stays still, and a new
     operator session still works."""
     mas = procs.mas(DATA / "flat-long.toml", key, record=True)
+    assert mas.port is not None
     c2s = Capture()
     proxy = FaultProxy(("127.0.0.1", mas.port), c2s, FaultModel())
     addr = await proxy.start(("127.0.0.1", 0))
@@ -75,6 +88,7 @@ async def test_floods_are_rejected_nothing_moves_and_the_mas_stays_up(procs, key
     await asyncio.sleep(1.2)
     t1 = time.monotonic()
     assert mas.alive()
+    drops = udp_drops(mas.port)
     rcs2 = procs.rcs_run(DATA / "rearm-drive.toml", mas.port, key)  # neutral first, then drive
     rcs2.wait_started()
     await asyncio.sleep(2.0)
@@ -82,7 +96,9 @@ async def test_floods_are_rejected_nothing_moves_and_the_mas_stays_up(procs, key
     mas.stop(signal.SIGTERM)
     r = mas.report_json()
     rejected = sum(r["packets_rejected"].values())
-    assert rejected >= 0.9 * (3 * len(c2s.seen) + len(junk))  # some may drop in the kernel
+    sent = 3 * len(c2s.seen) + len(junk)
+    assert rejected + drops >= sent  # every one the MAS saw was rejected (+ its own traffic)
+    assert rejected >= 0.5 * sent
     assert {"replay", "bad_tag", "oversize"} <= set(r["packets_rejected"])
     assert r["packets_rejected"].get("internal_error", 0) == 0
     cycles = mas.cycles()
