@@ -5,6 +5,7 @@ import time
 
 import pytest
 
+from common.recorder import read_records
 from tests.e2e.procs import DATA, truth_speeds, wait_for
 
 pytestmark = pytest.mark.e2e
@@ -13,11 +14,14 @@ WATCHDOG_S = 0.25  # [watchdog] command_timeout_s
 T_S = 0.1
 
 
-def test_kill_9_of_the_rcs_stops_the_robot_within_the_watchdog_time(procs, key):
+def test_kill_9_of_the_rcs_stops_the_robot_within_the_watchdog_time(procs, key, tmp_path):
     """The RCS vanishes mid-drive: the MAS's watchdog starts the stop within its timeout (plus
-    a generous slack), latches it, and the robot comes to rest."""
+    a generous slack), latches it, and the robot comes to rest. The RCS's recording survives
+    the kill."""
     mas = procs.mas(DATA / "flat-long.toml", key, record=True)
-    rcs = procs.rcs_run(DATA / "flat-long.toml", mas.port, key)
+    assert mas.port is not None
+    rec = tmp_path / "rcs.mcap"
+    rcs = procs.rcs_run(DATA / "flat-long.toml", mas.port, key, extra=["--record", str(rec)])
     rcs.wait_started()
     time.sleep(2.0)  # at speed
     killed_at = time.monotonic()
@@ -34,6 +38,8 @@ def test_kill_9_of_the_rcs_stops_the_robot_within_the_watchdog_time(procs, key):
     assert min(moving_before) > 0.3
     after = [v for t, v in speeds if t > killed_at + WATCHDOG_S + 0.5 + 0.6]  # + braking time
     assert after and max(after) < 0.005
+    cycles = [m for _, _, m in read_records(rec, channel="rcs/cycle")]
+    assert len(cycles) >= 15 and cycles[-1]["decision"] is not None
 
 
 def test_kill_9_of_the_mas_alarms_and_a_restarted_mas_does_not_move(procs, key):
