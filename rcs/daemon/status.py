@@ -270,6 +270,8 @@ class StatusTracker:
                 )
             ]
         if stop is StopKind.WATCHDOG and link_established:
+            if self.packets == 0:  # just connected: the first packet is on its way
+                return [Alarm("no_terrain_yet", "info", "waiting for the first terrain packet")]
             return [
                 Alarm(
                     "terrain_timeout",

@@ -87,13 +87,19 @@ def test_robot_alarms_are_not_shown_from_a_stale_packet_after_link_loss():
 
 
 def test_supervisor_stops_become_alarms():
-    """A supervisor fault and a terrain timeout are error alarms; the deadman is information."""
+    """A supervisor fault and a terrain timeout are error alarms; the deadman and the wait for
+    the first packet are information."""
     sup = Supervisor(Mode.FULL, VehicleParams())
     fault = sup.step(0.1, Intent(math.nan, 0.0), FLAT, Measured())
     assert keys(alarms(StatusTracker(0.1), decision=fault)) == ["supervisor_fault"]
     sup2 = Supervisor(Mode.FULL, VehicleParams())
     timeout = sup2.step(0.1, Intent(0.3, 0.0), None, Measured())
-    assert keys(alarms(StatusTracker(0.1), decision=timeout)) == ["terrain_timeout"]
+    fresh = StatusTracker(0.1)
+    assert [(a.key, a.level) for a in alarms(fresh, decision=timeout)] == [
+        ("no_terrain_yet", "info")
+    ]  # before the first packet: information, not an alarm
+    fresh.on_packet(Telemetry(), 0.001)
+    assert keys(alarms(fresh, decision=timeout)) == ["terrain_timeout"]
     sup3 = Supervisor(Mode.FULL, VehicleParams())
     deadman = sup3.step(0.1, Intent(0.0, 0.0, deadman=False), FLAT, Measured())
     (a,) = alarms(StatusTracker(0.1), decision=deadman)
