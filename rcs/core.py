@@ -71,7 +71,9 @@ class RcsCore:
         p = cfg.vehicle
         self.matcher = Matcher.for_vehicle(p.v_max_mps, p.v_rev_max_mps, p.omega_max_rad_s)
         self.command_period_s = command_period_s or t_s / 2.0
-        self.intent = Intent(0.0, 0.0, deadman=False)
+        self.intent = Intent(0.0, 0.0, deadman=False)  # what the supervisor is given
+        self.operator_intent = self.intent  # what the operator asked for
+        self.holding = False  # holding zero until the robot reports it is enabled
         self.latest: Received | None = None
         self.decision: Decision | None = None
         self.springs: AxisSprings | None = None
@@ -127,9 +129,25 @@ class RcsCore:
     # --- operator and supervisor --------------------------------------------------------------
 
     def set_intent(self, intent: Intent) -> None:
-        self.intent = intent
+        """The operator's intent. While the robot waits to be enabled (NOT_ENABLED) and the
+        operator is armed, a neutral command with the deadman held goes out instead, until the
+        robot reports it is enabled: its gate enables only on a neutral REENABLE command, and a
+        scripted or eager operator may already be pushing. Not armed (after a link loss or a
+        robot stop) nothing is re-enabled at all."""
+        self.operator_intent = intent
         if _neutral(intent) and intent.deadman and not intent.estop and intent.input_ok:
             self.armed = True
+        rx = self.latest
+        self.holding = bool(
+            self.armed
+            and intent.deadman
+            and self.link_ok
+            and rx is not None
+            and rx.telemetry.faults & FaultFlag.NOT_ENABLED
+        )
+        if self.holding:
+            intent = Intent(0.0, 0.0, deadman=True, estop=intent.estop, input_ok=intent.input_ok)
+        self.intent = intent
 
     @property
     def link_ok(self) -> bool:

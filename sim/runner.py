@@ -278,7 +278,7 @@ class _Recorder:
     def cycle_start(self, world: SimWorld, mas: MasCore, imu: tuple[float, float] | None) -> None:
         self.close_cycle()
         st = world.state
-        it = self.rcs.intent
+        it = self.rcs.operator_intent
         d: Decision | None = self.rcs.decision
         sp = self.rcs.springs
         faults = world.faults()

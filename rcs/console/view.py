@@ -89,7 +89,7 @@ def render(run: RcsRun) -> RenderableType:
     rx = core.latest
     t = rx.telemetry if rx is not None else None
     d = core.decision
-    it = core.intent
+    it = core.operator_intent
     rows = Table.grid(padding=(0, 1))
     rows.add_column(style="bold", width=9)
     rows.add_column()
@@ -142,7 +142,7 @@ def render(run: RcsRun) -> RenderableType:
     held = "deadman held" if it.deadman else "deadman released"
     arm = "armed" if core.armed else "not armed (neutral + deadman re-enables)"
     op = Text(f"{run.operator.kind}: {held}, {arm}")
-    if run.holding:
+    if run.core.holding:
         op.append("  holding zero until the robot confirms it is enabled", "yellow")
     rows.add_row("Operator", op)
 

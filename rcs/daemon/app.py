@@ -27,7 +27,6 @@ import structlog
 from common.recorder import Recorder
 from common.sdnotify import SystemdNotifier
 from protocol.link import LinkState
-from protocol.messages import FaultFlag
 from rcs.config import RcsConfig
 from rcs.core import RcsCore, Received
 from rcs.daemon.accounting import RunAccounting
@@ -41,7 +40,6 @@ from rcs.supervisor import Decision, Intent, events
 log = structlog.get_logger(__name__)
 
 _HANDS_OFF = Intent(0.0, 0.0, deadman=False)
-_WAITING = FaultFlag.NOT_ENABLED  # the robot's gate waits for a neutral REENABLE command
 
 
 @dataclass
@@ -97,7 +95,6 @@ class RcsRun:
         self.now_s = 0.0
         self.refreshes = 0
         self._closing = False
-        self.holding = False  # holding zero until the robot reports it is enabled
         self._last_rx: Received | None = None
         self._prev_decision: Decision | None = None
         self._log = log.bind(peer=self.peer_text, mode=self.core.mode.value)
@@ -120,21 +117,7 @@ class RcsRun:
     def _before(self, now: float) -> None:
         self.now_s = now
         intent = _HANDS_OFF if self._closing else self.operator.intent(now)
-        core = self.core
-        rx = core.latest
-        self.holding = bool(
-            core.armed
-            and intent.deadman
-            and core.link_ok
-            and rx is not None
-            and rx.telemetry.faults & _WAITING
-        )
-        if self.holding:
-            # The robot waits for a neutral re-enable: hold zero (deadman kept, so REENABLE goes
-            # out) until its packets say it is enabled, however soon the operator pushes. Not
-            # armed (after a link loss or a robot stop) nothing is re-enabled at all.
-            intent = Intent(0.0, 0.0, deadman=True, estop=intent.estop, input_ok=intent.input_ok)
-        core.set_intent(intent)
+        self.core.set_intent(intent)  # the core holds zero until the robot is enabled
 
     def _after(self, now: float) -> None:
         if self.started_s is None and self.core.link.state is LinkState.ESTABLISHED:

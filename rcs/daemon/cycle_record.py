@@ -30,7 +30,7 @@ NAN = math.nan
 
 def command_flags(core: RcsCore) -> CommandFlag:
     """The flags the core puts on the command it sends now (same rule as RcsCore)."""
-    it = core.intent
+    it = core.operator_intent
     flags = CommandFlag.NONE
     if it.deadman:
         flags |= CommandFlag.DEADMAN
@@ -45,7 +45,7 @@ def cycle_message(core: RcsCore, now: float, start_s: float) -> dict[str, Any]:
     """The ``rcs/cycle`` message for the core's state now (call it after a new packet)."""
     rx = core.latest
     d = core.decision
-    it = core.intent
+    it = core.operator_intent
     st = core.link.stats()
     m = core.matcher
     msg: dict[str, Any] = {

@@ -22,18 +22,11 @@ from typing import Any
 
 import pytest
 
-from mas.cli import COMMANDS as MAS_COMMANDS
-from rcs.cli import COMMANDS as RCS_COMMANDS
-
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIO = ROOT / "sim" / "scenarios" / "steep-descent.toml"  # 8 s; `none` pitches over
 BIN = Path(sys.executable).parent
 
-pytestmark = pytest.mark.skipif(
-    "run" not in MAS_COMMANDS or "run" not in RCS_COMMANDS,
-    reason="needs both daemons: `mas run` (branch masd) and `rcs run` (branch rcsd) are not "
-    "merged yet",
-)
+pytestmark = pytest.mark.e2e
 
 
 def _free_udp_port() -> int:
@@ -44,7 +37,8 @@ def _free_udp_port() -> int:
 
 def _run_pair(tmp: Path, *, unsafe: bool) -> dict[str, Any]:
     key = tmp / "link.key"
-    subprocess.run([str(BIN / "rcs"), "keygen", str(key)], check=True, timeout=30)
+    if not key.exists():
+        subprocess.run([str(BIN / "rcs"), "keygen", str(key)], check=True, timeout=30)
     port = _free_udp_port()
     mas_cfg, rcs_cfg = tmp / "mas.toml", tmp / "rcs.toml"
     mas_cfg.write_text(f'[link]\nlisten = "127.0.0.1:{port}"\nkey_file = "{key}"\n')
@@ -53,12 +47,17 @@ def _run_pair(tmp: Path, *, unsafe: bool) -> dict[str, Any]:
     mas_cmd = [str(BIN / "mas"), "run", "--config", str(mas_cfg), "--sim", str(SCENARIO)]
     mas_cmd += ["--report", str(report)] + (["--unsafe"] if unsafe else [])
     rcs_cmd = [str(BIN / "rcs"), "run", "--config", str(rcs_cfg), "--headless"]
-    rcs_cmd += ["--script", str(SCENARIO), "--supervisor", "none"]
+    # --unsafe on the RCS too: it cannot tell a simulator from a robot (rcs run refuses `none`)
+    rcs_cmd += ["--script", str(SCENARIO), "--supervisor", "none", "--unsafe"]
     mas = subprocess.Popen(mas_cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
         rcs = subprocess.run(rcs_cmd, check=False, capture_output=True, text=True, timeout=60)
         assert rcs.returncode == 0, rcs.stderr[-2000:]
-        mas.wait(timeout=30)  # the simulated MAS ends with its scenario
+        if (
+            mas.poll() is None
+        ):  # still upright: the operator is done, stop the MAS (report on SIGTERM)
+            mas.terminate()
+        mas.wait(timeout=30)
     finally:
         if mas.poll() is None:
             mas.terminate()
