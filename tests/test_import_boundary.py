@@ -86,6 +86,11 @@ CORE_MODULES = [
     "mas.daemon.samples",
     "mas.daemon.budget",
     "mas.daemon.report",
+    "rcs.core",
+    "rcs.daemon.status",
+    "rcs.daemon.accounting",
+    "rcs.daemon.cycle_record",
+    "rcs.daemon.demo_report",
 ]
 FORBIDDEN = ["asyncio", "socket", "serial", "cv2", "evdev", "selectors"]
 
