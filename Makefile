@@ -32,8 +32,9 @@ test: lint typecheck unit
 demo: setup
 	$(BIN)/rcs demo --scenario sim/scenarios/path2.toml --headless --report out/demo-report.json --plots out/demo-plots --log-level error
 
+# `make bench ARGS="--quick"` (or --only KEY, --out PATH): options of python -m bench.
 bench: setup
-	$(BIN)/python -m bench
+	$(BIN)/python -m bench $(ARGS)
 
 clean:
 	rm -rf $(VENV) .mypy_cache .pytest_cache .ruff_cache out

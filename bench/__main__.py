@@ -7,7 +7,9 @@ terrain_update_us: in-process, interleaved repeats), ``loopback`` (mas_cycle_com
 loopback: the real MAS and RCS processes at T_s = 20 ms), ``sim_speed`` (sim_speed_x) and
 ``safety`` (the random scenario families in virtual time, on every core). With ``--only`` the
 other keys of an existing results file are kept. ``--quick`` is a tiny configuration for smoke
-tests: its figures mean nothing. A full run takes about 10-15 minutes.
+tests: its figures mean nothing, so it writes ``out/bench-quick.json`` unless ``--out`` says
+otherwise (the committed ``bench/results.json`` is a full run's). A full run takes about 10
+minutes; ``--quick`` about a minute.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from bench.results import load_avg, machine, missing_keys, print_table, table_ma
 from common.files import atomic_write_text
 
 DEFAULT_OUT = Path(__file__).resolve().parent / "results.json"
+QUICK_OUT = Path(__file__).resolve().parents[1] / "out" / "bench-quick.json"
 
 
 def _merge(into: dict[str, Any], new: dict[str, Any]) -> None:
@@ -52,12 +55,18 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m bench", description=__doc__)
     ap.add_argument("--quick", action="store_true", help="tiny configuration (smoke test)")
     ap.add_argument("--only", action="append", metavar="KEY", help="run only this section")
-    ap.add_argument("--out", type=Path, default=DEFAULT_OUT, help="results file (JSON)")
+    ap.add_argument(
+        "--out",
+        type=Path,
+        help="results file (JSON); default bench/results.json, with --quick out/bench-quick.json",
+    )
     ap.add_argument(
         "--table-only", action="store_true", help="print the table of --out; run nothing"
     )
     ap.add_argument("--markdown", action="store_true", help="print the table as Markdown")
     args = ap.parse_args(argv)
+    if args.out is None:
+        args.out = QUICK_OUT if args.quick else DEFAULT_OUT
     from common.logs import configure
 
     configure("json", "warning")  # stdout is the table's
@@ -65,7 +74,7 @@ def main(argv: list[str] | None = None) -> int:
         results = json.loads(args.out.read_text())
     else:
         sections = _sections(args.only)
-        cfg = suite.Config.quick() if args.quick else suite.Config()
+        cfg = suite.Config.quick_config() if args.quick else suite.Config()
         results = {}
         if args.only and args.out.exists():
             try:

@@ -14,11 +14,12 @@ the MAS's report:
 - ``compute_ms``: cycle wake-up -> packet sent (``cycle_compute_ms``: sensors read, laser line,
   triangulation, both terrain models, the envelope, encode and send);
 - ``link_rtt_ms``: the link's own round trip (echo, minus the peer's hold time);
-- ``load_avg``: the 1-minute load average before and after (the machine is shared).
+- ``load_avg``: the 1-minute load average before and after (the machine is shared), and
+  ``steal_pct``: the share of CPU time the host took from this virtual machine meanwhile.
 
-``run(cycles, repeats)`` returns the median over repeats of each figure and every repeat's
-figures. The RCS is ``rcs run --headless --script`` when this build has it, else
-``bench.loopback_station`` (the same core and options).
+``run(cycles, repeats, rt_repeats)`` returns the median over repeats of each figure and every
+repeat's figures; ``realtime`` the same for sessions with both daemons' loop threads at
+SCHED_FIFO. The RCS is ``rcs run --headless --script`` (the real operator daemon).
 """
 
 from __future__ import annotations
@@ -26,7 +27,6 @@ from __future__ import annotations
 import argparse
 import asyncio
 import contextlib
-import importlib.util
 import json
 import os
 import statistics
@@ -75,10 +75,8 @@ def _scenario(duration_s: float) -> str:
 
 
 def rcs_command() -> list[str]:
-    """The RCS process: ``rcs run`` once the RCS daemon is in this build."""
-    if importlib.util.find_spec("rcs.commands.run") is not None:
-        return [sys.executable, "-m", "rcs.cli", "run", "--headless"]
-    return [sys.executable, "-m", "bench.loopback_station"]
+    """The RCS process: the operator daemon driving a scenario's script."""
+    return [sys.executable, "-m", "rcs.cli", "run", "--headless"]
 
 
 def _load_avg() -> float:
@@ -153,11 +151,8 @@ async def _session(d: Path, key: Path, cycles: int, k: int, rt_priority: int = 0
                 str(scenario),
                 "--duration-s",
                 str(duration),
-                *(
-                    ["--report", str(d / f"rcs-report-{k}.json")]
-                    if "loopback_station" in " ".join(rcs_command())
-                    else []
-                ),
+                "--report",
+                str(d / f"rcs-report-{k}.json"),
                 stdout=asyncio.subprocess.DEVNULL,
                 stderr=err.fileno(),
             )
@@ -175,6 +170,7 @@ async def _session(d: Path, key: Path, cycles: int, k: int, rt_priority: int = 0
     r: dict[str, Any] = json.loads(report.read_text())
     rcs_rep = d / f"rcs-report-{k}.json"
     station = json.loads(rcs_rep.read_text()) if rcs_rep.exists() else {}
+    rcs_link = station.get("link", {})
     return {
         "cycles": r["cycles"],
         "rtt_ms_p50": r["response_ms_p50"],
@@ -192,10 +188,9 @@ async def _session(d: Path, key: Path, cycles: int, k: int, rt_priority: int = 0
         "ta_ms_p99": r["ta_ms_p99"],
         "deadline_misses": r["deadline_misses"],
         "loop_stalls": r["loop_stalls"],
-        "rcs_receive_us_p50": station.get("receive_us_p50"),
-        "rcs_receive_us_p99": station.get("receive_us_p99"),
-        "down_ms_p50": station.get("down_ms_p50"),
-        "down_ms_p99": station.get("down_ms_p99"),
+        "rcs_link_rtt_ms_p50": rcs_link.get("rtt_ms_p50"),
+        "rcs_link_rtt_ms_p99": rcs_link.get("rtt_ms_p99"),
+        "rcs_restricted_s": station.get("restricted_s"),
         "rt_priority": rt_priority,
         "load_avg_before": load_before,
         "load_avg_after": _load_avg(),
@@ -236,7 +231,7 @@ async def _run(cycles: int, repeats: int, rt_repeats: int) -> dict[str, Any]:
     return out
 
 
-def run(cycles: int = 2200, repeats: int = 2, rt_repeats: int = 0) -> dict[str, Any]:
+def run(cycles: int = 2200, repeats: int = 3, rt_repeats: int = 0) -> dict[str, Any]:
     """``rt_repeats`` more sessions with both daemons' loop threads at SCHED_FIFO (skipped
     where the system refuses it): how much of the tail is the shared machine's load."""
     if rt_repeats and not _can_realtime():
@@ -256,7 +251,7 @@ def _can_realtime() -> bool:
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(prog="python -m bench.loopback", description=__doc__)
     ap.add_argument("--cycles", type=int, default=2200)
-    ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--rt-repeats", type=int, default=0, help="sessions at SCHED_FIFO")
     a = ap.parse_args()
     print(json.dumps(run(a.cycles, a.repeats, a.rt_repeats), indent=1))

@@ -2,12 +2,13 @@
 
 Every section returns ``(figures, notes)``: the keys it fills in the results (with their spread
 in extra keys) and a short note per figure for the table (spread and the load average when it
-was measured). ``Config`` holds the sizes; ``Config.quick()`` is the smoke-test configuration
+was measured). ``Config`` holds the sizes; ``Config.quick_config()`` is the smoke-test configuration
 (seconds, meaningless figures).
 """
 
 from __future__ import annotations
 
+import importlib
 import importlib.util
 import statistics
 import time
@@ -31,17 +32,19 @@ class Config:
     terrain_cycles: int = 40
     terrain_passes: int = 5
     loopback_cycles: int = 2200  # at T_s = 20 ms, per repeat
-    loopback_repeats: int = 2
+    loopback_repeats: int = 3
     loopback_rt_repeats: int = 1  # one more session at SCHED_FIFO: the load's share of the tail
     sim_speed_repeats: int = 3
     sim_speed_duration_s: float | None = None  # None: the whole scenario
     hazardous: int = 100
     benign: int = 20
     safety_max_duration_s: float | None = None
+    quick: bool = False  # the smoke-test sizes: figures mean nothing
 
     @classmethod
-    def quick(cls) -> Config:
+    def quick_config(cls) -> Config:
         return cls(
+            quick=True,
             repeats=1,
             vision_samples=20,
             supervisor_steps=300,
@@ -143,7 +146,7 @@ def loopback(cfg: Config) -> tuple[Figures, Notes]:
     )
     figs: Figures = {
         "mas_cycle_compute_ms_p99": r["compute_ms_p99"],
-        "mas_cycle_compute_ms_p50": r["compute_ms_p50"],
+        "mas_cycle_compute_ms_p50": round(r["compute_ms_p50"], 3),
         "loopback": {
             "rtt_ms_p50": r["rtt_ms_p50"],
             "rtt_ms_p99": r["rtt_ms_p99"],
@@ -155,7 +158,7 @@ def loopback(cfg: Config) -> tuple[Figures, Notes]:
     per = "; ".join(f"{x['cycles']} cycles" for x in runs)
     notes: Notes = {
         "mas_cycle_compute_ms_p99": (
-            f"p50 {r['compute_ms_p50']}; runs "
+            f"p50 {r['compute_ms_p50']:.2f}; runs "
             + "/".join(str(x["compute_ms_p99"]) for x in runs)
             + f"; {load}"
         ),
@@ -176,9 +179,9 @@ def sim_speed(cfg: Config) -> tuple[Figures, Notes]:
     """Simulated seconds per wall second, virtual time, rendering and vision on: the tuning
     engineer's bench/sim_speed.py when it is in this build, else run_scenario on path2."""
     if importlib.util.find_spec("bench.sim_speed") is not None:
-        from bench import sim_speed as ss  # type: ignore[attr-defined]
-
-        res: dict[str, Any] = ss.run()
+        # imported by name: this build may not have it (the speed branch owns it)
+        ss = importlib.import_module("bench.sim_speed")
+        res: dict[str, Any] = ss.run(quick=cfg.quick)
         if isinstance(res.get("sim_speed_x"), (int, float)):
             return {"sim_speed_x": res["sim_speed_x"], "sim_speed": res}, {
                 "sim_speed_x": f"bench.sim_speed; {_load_note()}"
