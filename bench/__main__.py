@@ -1,6 +1,6 @@
 """``make bench``: run every benchmark, write ``bench/results.json``, print the table.
 
-    python -m bench [--quick] [--only KEY ...] [--out PATH] [--table-only] [--markdown]
+    python -m bench [--quick] [--only KEY ...] [--out PATH] [--table-only] [--pretty]
 
 Sections (``--only`` takes a section or a results key): ``timings`` (vision, supervisor_us,
 terrain_update_us: in-process, interleaved repeats), ``loopback`` (mas_cycle_compute_ms_p99 and
@@ -63,7 +63,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--table-only", action="store_true", help="print the table of --out; run nothing"
     )
-    ap.add_argument("--markdown", action="store_true", help="print the table as Markdown")
+    ap.add_argument(
+        "--pretty",
+        action="store_true",
+        help="print a coloured terminal table instead of the Markdown one (docs/benchmarks.md)",
+    )
     args = ap.parse_args(argv)
     if args.out is None:
         args.out = QUICK_OUT if args.quick else DEFAULT_OUT
@@ -96,10 +100,10 @@ def main(argv: list[str] | None = None) -> int:
         results["written_utc"] = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
         args.out.parent.mkdir(parents=True, exist_ok=True)
         atomic_write_text(args.out, json.dumps(results, indent=1, allow_nan=False) + "\n")
-    if args.markdown:
-        print(table_markdown(results))
-    else:
+    if args.pretty:
         print_table(results)
+    else:  # the table docs/benchmarks.md and the README's Performance section carry
+        print(table_markdown(results))
     missing = missing_keys(results)
     if missing:
         print(f"bench: missing or non-numeric keys: {', '.join(missing)}", file=sys.stderr)

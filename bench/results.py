@@ -165,7 +165,14 @@ def spread(results: Mapping[str, Any], key: str) -> str:
 def table_markdown(results: Mapping[str, Any]) -> str:
     head = "| figure | value | target | met | spread, conditions |\n|---|---|---|---|---|\n"
     body = "".join(f"| {a} | {b} | {c} | {d} | {e} |\n" for a, b, c, d, e in rows(results))
-    return head + body + f"\nMachine: {results.get('machine', '?')}.\n"
+    foot = f"\nMachine: {results.get('machine', '?')}"
+    if results.get("written_utc"):
+        foot += f"; measured {results['written_utc']}"
+    if isinstance(results.get("load_avg_end"), list):
+        foot += f"; load average at the end {'/'.join(map(str, results['load_avg_end']))}"
+    if results.get("quick"):
+        foot += "; --quick: sizes for a smoke test, the figures mean nothing"
+    return head + body + foot + ".\n"
 
 
 def print_table(results: Mapping[str, Any]) -> None:
