@@ -89,6 +89,7 @@ def main(argv: list[str] | None = None) -> int:
         results.update(machine=text, machine_info=info, quick=args.quick)
         notes = results.setdefault("notes", {})
         times = results.setdefault("section_wall_s", {})
+        ended = results.setdefault("section_utc", {})  # with --only, sections differ in age
         for name in sections:
             t0 = time.perf_counter()
             print(f"bench: {name} ...", file=sys.stderr, flush=True)
@@ -96,6 +97,7 @@ def main(argv: list[str] | None = None) -> int:
             _merge(results, figs)
             notes.update(sec_notes)
             times[name] = round(time.perf_counter() - t0, 1)
+            ended[name] = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
         results["load_avg_end"] = load_avg()
         results["written_utc"] = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
         args.out.parent.mkdir(parents=True, exist_ok=True)

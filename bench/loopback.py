@@ -14,8 +14,10 @@ the MAS's report:
 - ``compute_ms``: cycle wake-up -> packet sent (``cycle_compute_ms``: sensors read, laser line,
   triangulation, both terrain models, the envelope, encode and send);
 - ``link_rtt_ms``: the link's own round trip (echo, minus the peer's hold time);
-- ``load_avg``: the 1-minute load average before and after (the machine is shared), and
-  ``steal_pct``: the share of CPU time the host took from this virtual machine meanwhile.
+- ``load_avg``: the 1-minute load average before and after (the machine is shared),
+  ``steal_pct``: the share of CPU time the host took from this virtual machine meanwhile, and
+  ``cpu_pressure_pct``: the share of the session's wall time during which some runnable task
+  waited for a CPU (the kernel's PSI; other engineers' jobs show up here).
 
 ``run(cycles, repeats, rt_repeats)`` returns the median over repeats of each figure and every
 repeat's figures; ``realtime`` the same for sessions with both daemons' loop threads at
@@ -32,6 +34,7 @@ import os
 import statistics
 import sys
 import tempfile
+import time
 from pathlib import Path
 from typing import Any
 
@@ -98,6 +101,22 @@ def steal_pct(before: tuple[int, int], after: tuple[int, int]) -> float | None:
     return round(100.0 * (after[0] - before[0]) / total, 2) if total > 0 else None
 
 
+def cpu_pressure_us() -> int | None:
+    """The kernel's CPU pressure stall total (/proc/pressure/cpu, "some": microseconds during
+    which at least one runnable task waited for a CPU), or None without PSI."""
+    try:
+        first = Path("/proc/pressure/cpu").read_text().split("\n", 1)[0]
+        return int(first.rsplit("total=", 1)[1])
+    except (OSError, ValueError, IndexError):
+        return None
+
+
+def pressure_pct(before: int | None, after: int | None, wall_s: float) -> float | None:
+    if before is None or after is None or wall_s <= 0:
+        return None
+    return round(100.0 * (after - before) / (wall_s * 1e6), 1)
+
+
 def _realtime(pid: int, priority: int) -> None:
     """SCHED_FIFO for a process's main thread (its event loop), as a robot's unit would set
     (systemd CPUSchedulingPolicy=fifo): what remains is the daemons' own latency."""
@@ -113,6 +132,7 @@ async def _session(d: Path, key: Path, cycles: int, k: int, rt_priority: int = 0
     report = d / f"mas-report-{k}.json"
     load_before = _load_avg()
     cpu_before = cpu_times()
+    psi_before, wall_before = cpu_pressure_us(), time.monotonic()
     with (d / "mas.log").open("ab") as err:
         mas = await spawn_mas(
             [
@@ -195,6 +215,9 @@ async def _session(d: Path, key: Path, cycles: int, k: int, rt_priority: int = 0
         "load_avg_before": load_before,
         "load_avg_after": _load_avg(),
         "steal_pct": steal_pct(cpu_before, cpu_times()),
+        "cpu_pressure_pct": pressure_pct(
+            psi_before, cpu_pressure_us(), time.monotonic() - wall_before
+        ),
     }
 
 

@@ -167,9 +167,12 @@ def table_markdown(results: Mapping[str, Any]) -> str:
     body = "".join(f"| {a} | {b} | {c} | {d} | {e} |\n" for a, b, c, d, e in rows(results))
     foot = f"\nMachine: {results.get('machine', '?')}"
     if results.get("written_utc"):
-        foot += f"; measured {results['written_utc']}"
+        foot += f"; written {results['written_utc']}"
     if isinstance(results.get("load_avg_end"), list):
         foot += f"; load average at the end {'/'.join(map(str, results['load_avg_end']))}"
+    ended = results.get("section_utc")
+    if isinstance(ended, Mapping) and ended:
+        foot += "; sections ended " + ", ".join(f"{k} {str(v)[11:16]}" for k, v in ended.items())
     if results.get("quick"):
         foot += "; --quick: sizes for a smoke test, the figures mean nothing"
     return head + body + foot + ".\n"

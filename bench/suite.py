@@ -136,7 +136,12 @@ def loopback(cfg: Config) -> tuple[Figures, Notes]:
     runs = r.pop("runs")
     loads = [x["load_avg_before"] for x in runs] + [x["load_avg_after"] for x in runs]
     steal = [x["steal_pct"] for x in runs if x["steal_pct"] is not None]
-    load = f"load {min(loads)}-{max(loads)}" + (f", steal {max(steal)} %" if steal else "")
+    psi = [x["cpu_pressure_pct"] for x in runs if x.get("cpu_pressure_pct") is not None]
+    load = (
+        f"load {min(loads)}-{max(loads)}"
+        + (f", steal {max(steal)} %" if steal else "")
+        + (f", CPU pressure {min(psi)}-{max(psi)} %" if psi else "")
+    )
     rt = r.get("realtime")
     rt_note = (
         f"; at SCHED_FIFO: rtt p99 {rt['rtt_ms_p99']}, lateness p99 {rt['lateness_ms_p99']}, "
