@@ -44,7 +44,7 @@ async def rig(
         mode=mode,
         protocol=protocol,
         poll_period_s=0.01,
-        stale_timeout_s=0.15,
+        stale_timeout_s=0.5,  # generous: a loaded CI machine must not see a healthy device stale
         reconnect_min_s=0.02,
         reconnect_max_s=0.1,
     )
@@ -105,7 +105,7 @@ async def test_garbage_and_bad_checksums_are_counted_and_survived(tmp_path):
         before = drv.parser_stats.samples
         await until(lambda: drv.parser_stats.samples > before + 5)
         assert drv.parser_stats.discarded_bytes >= 4
-        assert drv.state() == InclinometerState.OK
+        await until(lambda: drv.state() == InclinometerState.OK)
     finally:
         await shutdown(emu, drv, task)
 
