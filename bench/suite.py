@@ -9,7 +9,6 @@ was measured). ``Config`` holds the sizes; ``Config.quick_config()`` is the smok
 from __future__ import annotations
 
 import importlib
-import importlib.util
 import statistics
 import time
 from dataclasses import dataclass, replace
@@ -180,12 +179,22 @@ def loopback(cfg: Config) -> tuple[Figures, Notes]:
     return figs, notes
 
 
+def _sim_speed_module() -> Any:
+    """``bench.sim_speed`` (the speed engineer's) when this build has it, else None. Imported
+    by name, lazily: a build without it still type-checks and runs."""
+    try:
+        return importlib.import_module("bench.sim_speed")
+    except ModuleNotFoundError as e:
+        if e.name != "bench.sim_speed":
+            raise  # the module is there but broken: say so, do not measure something else
+        return None
+
+
 def sim_speed(cfg: Config) -> tuple[Figures, Notes]:
     """Simulated seconds per wall second, virtual time, rendering and vision on: the tuning
     engineer's bench/sim_speed.py when it is in this build, else run_scenario on path2."""
-    if importlib.util.find_spec("bench.sim_speed") is not None:
-        # imported by name: this build may not have it (the speed branch owns it)
-        ss = importlib.import_module("bench.sim_speed")
+    ss = _sim_speed_module()
+    if ss is not None:
         res: dict[str, Any] = ss.run(quick=cfg.quick)
         if isinstance(res.get("sim_speed_x"), (int, float)):
             return {"sim_speed_x": res["sim_speed_x"], "sim_speed": res}, {

@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -71,3 +72,34 @@ def test_table_marks_each_target() -> None:
     assert table["terrain update, full [us]"] == "yes"
     assert table["vision ratio 320x240"] == "-"  # not measured
     assert table_markdown(res).count("\n|") == len(rows(res)) + 1  # separator + one per row
+
+
+def test_sim_speed_uses_the_speed_module_when_present(monkeypatch: pytest.MonkeyPatch) -> None:
+    """With a ``bench.sim_speed`` module in the build, the section reports its figure (asked
+    with the configuration's quick flag) instead of measuring its own."""
+    import types
+
+    from bench import suite
+
+    asked: list[bool] = []
+
+    def run(quick: bool = False) -> dict[str, object]:
+        asked.append(quick)
+        return {"sim_speed_x": 42.0, "scenario": "fake"}
+
+    fake = types.ModuleType("bench.sim_speed")
+    fake.run = run  # type: ignore[attr-defined]
+    monkeypatch.setitem(sys.modules, "bench.sim_speed", fake)
+    figs, notes = suite.sim_speed(suite.Config.quick_config())
+    assert figs["sim_speed_x"] == 42.0 and figs["sim_speed"]["scenario"] == "fake"
+    assert asked == [True] and "bench.sim_speed" in notes["sim_speed_x"]
+
+
+def test_sim_speed_falls_back_without_the_speed_module() -> None:
+    """Without ``bench.sim_speed`` the section finds no module and measures path2 itself."""
+    from bench import suite
+
+    if suite._sim_speed_module() is not None:
+        pytest.skip("this build has bench.sim_speed")
+    figs, _ = suite.sim_speed(replace(suite.Config.quick_config(), sim_speed_duration_s=0.5))
+    assert figs["sim_speed"]["scenario"] == "path2" and figs["sim_speed_x"] > 0
