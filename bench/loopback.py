@@ -208,6 +208,13 @@ async def _session(d: Path, key: Path, cycles: int, k: int, rt_priority: int = 0
         "ta_ms_p99": r["ta_ms_p99"],
         "deadline_misses": r["deadline_misses"],
         "loop_stalls": r["loop_stalls"],
+        # a stall latches a local fault and the robot stops: a standing robot's cycle is not
+        # a driving one's (the terrain model fills its blind zone every cycle), so say which
+        "local_faults": [
+            f"{f.get('t_s')} s {f.get('cause')}: {f.get('reason')}"
+            for f in (r.get("local_faults") or [])
+        ][:10],
+        "distance_m": r.get("distance_m"),
         "rcs_link_rtt_ms_p50": rcs_link.get("rtt_ms_p50"),
         "rcs_link_rtt_ms_p99": rcs_link.get("rtt_ms_p99"),
         "rcs_restricted_s": station.get("restricted_s"),
