@@ -64,16 +64,27 @@ class RunResult:
 
 def configs(scenario: Scenario, opts: RunOptions) -> tuple[MasConfig, RcsConfig]:
     """The daemons' default configs with the scenario's vehicle and the run's cycle period."""
+    # Both compensators model the scenario's sensor: its gyro-stabilisation tau, and none at
+    # all for an ideal sensor (compensating an error that is not there would add one).
+    incl = scenario.inclinometer
     mas = MasConfig()
     mas = replace(
         mas,
         vehicle=scenario.vehicle,
         link=MasLinkConfig(cycle_period_s=opts.cycle_period_s),
         watchdog=replace(mas.watchdog, motor_period_s=opts.motor_period_s),
+        inclinometer=replace(
+            mas.inclinometer, compensate_acceleration=incl.accel_error, filter_tau_s=incl.tau_s
+        ),
     )
     rcs = RcsConfig()
     rcs = replace(
-        rcs, vehicle=scenario.vehicle, link=RcsLinkConfig(cycle_period_s=opts.cycle_period_s)
+        rcs,
+        vehicle=scenario.vehicle,
+        link=RcsLinkConfig(cycle_period_s=opts.cycle_period_s),
+        supervisor=replace(
+            rcs.supervisor, compensate_inclinometer=incl.accel_error, inclinometer_tau_s=incl.tau_s
+        ),
     )
     return mas, rcs
 

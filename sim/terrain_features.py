@@ -51,9 +51,24 @@ def _lateral_mask(lat: FloatArray, width_m: float) -> FloatArray:
     return (np.abs(lat) <= width_m / 2.0).astype(np.float64)
 
 
+def _soft_ramp(x: FloatArray, r: float) -> FloatArray:
+    """max(0, x) with its kink rounded into a parabola over [-r/2, r/2] (constant curvature)."""
+    if r <= 0:
+        return np.maximum(x, 0.0)
+    h = r / 2.0
+    out: FloatArray = np.where(x <= -h, 0.0, np.where(x >= h, x, (x + h) ** 2 / (2.0 * r)))
+    return out
+
+
 @dataclass(frozen=True)
 class Ramp:
-    """A planar incline of ``length_m`` along the heading, then a plateau at the top (or bottom)."""
+    """A planar incline of ``length_m`` along the heading, then a plateau at the top (or bottom).
+
+    ``round_m`` rounds the foot and the crest: the slope changes linearly over ``round_m``
+    centred on each kink (a parabolic arc), so the plane between and the total rise are
+    unchanged. Real hills are rounded; a sharp crest hides the ground beyond from any sensor
+    that looks ahead at a fixed angle while the vehicle is still pitched up on the incline.
+    """
 
     start_m: tuple[float, float] = field(metadata={"help": _HELP_START})
     length_m: float = field(metadata={"gt": 0, "le": 1000, "help": "horizontal length"})
@@ -66,10 +81,23 @@ class Ramp:
         default=None, metadata={"help": "height change over the length (instead of slope_deg)"}
     )
     width_m: float = field(default=0.0, metadata={"ge": 0, "help": _HELP_WIDTH})
+    round_m: float = field(
+        default=0.0,
+        metadata={
+            "ge": 0,
+            "le": 100,
+            "help": "length over which the foot and the crest are rounded (0 = sharp)",
+        },
+    )
 
     def __post_init__(self) -> None:
         if (self.slope_deg is None) == (self.rise_m is None):
             raise ValueError("slope_deg: give exactly one of slope_deg or rise_m; remove the other")
+        if self.round_m > self.length_m:
+            raise ValueError(
+                "round_m: must not exceed length_m (the foot and crest roundings would overlap); "
+                "shorten round_m"
+            )
 
     @property
     def rise(self) -> float:
@@ -80,9 +108,12 @@ class Ramp:
 
     def heights(self, gx: FloatArray, gy: FloatArray, rng: np.random.Generator) -> FloatArray:
         s, lat = _frame(gx, gy, self.start_m, self.heading_deg)
-        out: FloatArray = (
-            self.rise * np.clip(s / self.length_m, 0.0, 1.0) * _lateral_mask(lat, self.width_m)
-        )
+        if self.round_m > 0:
+            r = self.round_m
+            along = (_soft_ramp(s, r) - _soft_ramp(s - self.length_m, r)) / self.length_m
+        else:
+            along = np.clip(s / self.length_m, 0.0, 1.0)
+        out: FloatArray = self.rise * along * _lateral_mask(lat, self.width_m)
         return out
 
 

@@ -22,7 +22,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sim.vehicle import Trajectory, VehicleState
-from vehicle.inclinometer import AccelerationErrorFilter, acceleration_error
+from vehicle.inclinometer import (
+    GYRO_STABILISATION_TAU_S,
+    AccelerationErrorFilter,
+    acceleration_error,
+)
 
 
 @dataclass(frozen=True)
@@ -30,7 +34,7 @@ class InclinometerModel:
     """Scenario table ``[inclinometer]``."""
 
     tau_s: float = field(
-        default=0.2,
+        default=GYRO_STABILISATION_TAU_S,
         metadata={"ge": 0, "le": 10, "help": "gyro-stabilisation time constant of the error"},
     )
     accel_error: bool = field(

@@ -27,6 +27,12 @@ import math
 
 from vehicle.params import G
 
+# The one default time constant of the gyro stabilisation (the 3DM-GX1's), used alike by the
+# simulated sensor, the MAS terrain model's compensation and the RCS supervisor's. It is the
+# conservative end (a short tau lets most of the acceleration error through); set the measured
+# value of your device on both sides (docs/terrain.md, "Inclinometer under acceleration").
+GYRO_STABILISATION_TAU_S = 0.2
+
 _MAX_GAP_S = 1.0  # longer gaps restart the compensator from its steady state
 _SOLVE_TOL_RAD = 1e-13
 _SOLVE_ROUNDS = 20

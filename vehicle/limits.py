@@ -14,7 +14,12 @@ What it does beyond the paper (DESIGN.md §3):
   a bound) caps v at the speed that still stops ``stop_margin_m`` before it, braking no harder
   than the pitch bound of the terrain in between allows, with ``latency_s`` (2 T_s by default:
   the decision holds for a cycle and the MAS applies it within the next);
-- Table 2 "potential CW" (a_ub < a_c) near the vehicle: no acceleration, v_d = the current v;
+- Table 2 "potential CW" (a_ub < a_c) near the vehicle: no acceleration at a_c; v_d = the current v
+  plus what the margined a_ub allows over one latency (the ramp is bounded by a_ub too), so a
+  slow-down on such a slope is not locked in for good;
+- turning on a slope changes the attitude even in place: the heading change one latency of
+  turning can reach must not make the current footprint's plane statically unstable (the pivot
+  rule; moving, the corridor's arc samples also cover it);
 - omega bounds from eq 29 per sample with s(d) = min(sqrt(v'^2 + 2 a_c d), v_limit), where v' is
   the speed after one latency of full acceleration (so s > 0 even from standstill);
 - reverse: BEHIND samples, braking is a > 0 (a_ub bounds it), omega interval flipped, and the
@@ -120,7 +125,8 @@ class Constraint(StrEnum):
 
     FREE = "free"  # only the vehicle's own v_max / omega_max / a_c
     HAZARD = "hazard"  # stop before a no-go sample
-    HOLD = "hold"  # Table 2 potential CW nearby: no acceleration
+    HOLD = "hold"  # Table 2 potential CW nearby: no acceleration at a_c
+    PIVOT = "pivot"  # turning further on this slope would make the footprint statically unstable
     ROLL = "roll"  # eq 29 / Table 3 omega bound of a sample
     UNKNOWN = "unknown_terrain"  # stop before terrain never sensed
     CRAWL = "crawl"  # prediction unknown or stale
@@ -301,9 +307,11 @@ def _run_pass(
             break  # terrain beyond a no-go sample is unreachable
         if -lo < brake:
             brake = -lo if -lo > min_brake else min_brake
-        if near and hi < a_c and v_abs < cap_v:  # Table 2 potential CW: no acceleration
-            cap_v = v_abs
-            cap_why = (_C_HOLD, item, d, (lo, hi, w_lb, w_ub), "")
+        if near and hi < a_c:  # Table 2 potential CW: accelerate no harder than a_ub allows
+            hold = v_abs + hi * latency  # hi > 0 here: hi < 0 is statically unstable (no-go)
+            if hold < cap_v:
+                cap_v = hold
+                cap_why = (_C_HOLD, item, d, (lo, hi, w_lb, w_ub), "")
         if w_lb > lb:
             lb = w_lb
             lb_why = (_C_ROLL, item, d, (lo, hi, w_lb, w_ub), "")
@@ -425,6 +433,11 @@ def envelope(
                 w_lb, lb_why = pas.w_lb, pas.w_lb_why
             if pas.w_ub < w_ub:
                 w_ub, ub_why = pas.w_ub, pas.w_ub_why
+    piv_lb, piv_ub = pivot_limits(p, opts, state.roll_rad, state.pitch_rad, latency)
+    if piv_ub < w_ub:
+        w_ub, ub_why = piv_ub, (Constraint.PIVOT, now, 0.0, None, "")
+    if piv_lb > w_lb:
+        w_lb, lb_why = piv_lb, (Constraint.PIVOT, now, 0.0, None, "")
     # dv/dt allowed this cycle by the terrain underfoot (body frame), with braking always
     # possible so that a stop is never refused.
     if v < -_EPS_V or (v <= _EPS_V and intended < -_EPS_V):
@@ -449,3 +462,51 @@ def envelope(
 
 def _dist(item: _Item) -> float:
     return item[0]
+
+
+_PIVOT_STEP_RAD = math.radians(1.0)
+
+
+def pivot_limits(
+    p: VehicleParams, opts: LimitOptions, roll_rad: float, pitch_rad: float, latency_s: float
+) -> tuple[float, float]:
+    """(omega_lb, omega_ub) that keep the attitude statically stable while the heading turns.
+
+    On a plane the footprint's up vector in {B}, k = (k_X, k_Y, k_Z), keeps k_Z as the vehicle
+    turns about Z_b, and its horizontal part (k_X, k_Y) turns the other way: a left turn by psi
+    gives (k_X cos psi + k_Y sin psi, -k_X sin psi + k_Y cos psi). Standing still is statically
+    stable (with the margin) while |k_X| <= L/(2h) k_Z - margin and |k_Y| <= W/(2h) k_Z - margin
+    (eq 25/27 at a = 0, v*omega = 0). One latency of turning at omega sweeps omega*T, so omega is
+    limited to the safe sweep over T in each direction: on a side slope turning either way
+    lowers the roll (no limit); across a diagonal slope, turning toward the fall line's normal
+    raises it. Where even the current attitude is unstable nothing is limited here: the v rules
+    stop the vehicle.
+    """
+    w_max = p.omega_max_rad_s
+    mu = opts.margin_g
+    kx = -math.sin(pitch_rad)
+    ky = math.sin(roll_rad) * math.cos(pitch_rad)
+    kz = math.cos(roll_rad) * math.cos(pitch_rad)
+    ax = p.track_length_m / (2.0 * p.cg_height_m) * kz - mu
+    ay = p.track_width_m / (2.0 * p.cg_height_m) * kz - mu
+    rho2 = kx * kx + ky * ky
+    if ax <= 0.0 or ay <= 0.0 or abs(kx) > ax or abs(ky) > ay:
+        return -w_max, w_max
+    r = ax if ax < ay else ay
+    if rho2 <= r * r:  # no heading is unstable: the common case, no sweep
+        return -w_max, w_max
+    sweep = w_max * latency_s
+    n = int(sweep / _PIVOT_STEP_RAD) + 1
+    limits = []
+    for sign in (1.0, -1.0):  # left (omega > 0), then right
+        safe = sweep
+        for k in range(1, n + 1):
+            psi = sign * k * _PIVOT_STEP_RAD
+            c, s = math.cos(psi), math.sin(psi)
+            x = kx * c + ky * s
+            y = -kx * s + ky * c
+            if abs(x) > ax or abs(y) > ay:
+                safe = (k - 1) * _PIVOT_STEP_RAD
+                break
+        limits.append(min(w_max, safe / latency_s))
+    return -limits[1], limits[0]

@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 from mas.inclinometer.mount import MountConfig
+from vehicle.inclinometer import GYRO_STABILISATION_TAU_S
 
 
 @dataclass(frozen=True)
@@ -44,7 +45,7 @@ class InclinometerConfig:
         metadata={"help": "remove the error acceleration causes (full terrain mode)"},
     )
     filter_tau_s: float = field(
-        default=1.0,
+        default=GYRO_STABILISATION_TAU_S,
         metadata={
             "ge": 0,
             "le": 60,

@@ -52,11 +52,13 @@ class TerrainConfig:
         default=1.0, metadata={"ge": 0, "le": 5, "help": "longest corridor evaluated behind"}
     )
     bridge_max_m: float = field(
-        default=0.15,
+        default=0.25,
         metadata={
             "ge": 0,
             "le": 0.5,
-            "help": "longest gap between line points that is interpolated (v_max*T_s is 0.086)",
+            "help": "longest gap between consecutive lines that is interpolated (v_max*T_s is "
+            "0.086, but over a convex crest the line runs ahead faster; the tracks span a hole "
+            "this short)",
         },
     )
     bridge_max_dz_m: float = field(
@@ -83,6 +85,34 @@ class TerrainConfig:
     )
     standing_speed_mps: float = field(
         default=0.02, metadata={"ge": 0, "le": 0.5, "help": "|v| below this counts as standing"}
+    )
+    creep: bool = field(
+        default=True,
+        metadata={
+            "help": "at a sensing frontier, assume the current contact plane under the front of "
+            "the tracks while the CG stays over sensed ground, with status UNKNOWN (crawl)"
+        },
+    )
+    creep_trigger_m: float = field(
+        default=0.15,
+        metadata={
+            "ge": 0,
+            "le": 2,
+            "help": "creep when the sensed corridor ahead is shorter than this",
+        },
+    )
+    creep_speed_mps: float = field(
+        default=0.2,
+        metadata={"ge": 0, "le": 2, "help": "creep only at or below this speed"},
+    )
+    creep_cg_margin_m: float = field(
+        default=0.0,
+        metadata={
+            "ge": 0,
+            "le": 2,
+            "help": "the creep stops the CG this far short of the end of the sensed ground "
+            "(the supervisor's unknown_margin_m comes on top)",
+        },
     )
 
     def __post_init__(self) -> None:

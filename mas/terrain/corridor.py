@@ -4,8 +4,9 @@ Poses lie on the arc of constant curvature through the current pose, at even hor
 at each, the heights under both track centre lines (y = +/-W/2) are read from the grid and the
 rigid-track resting pose of ``vehicle.pose`` (its exact ``RestingSolver``) gives the attitude.
 Heights are read at twice the solver's sample density and max-pooled onto its samples, so a
-feature narrower than a sample spacing still lifts the track. A pose with any unknown cell under
-a track is unknown (NaN), never flat. Path distances are the 3-D distance travelled, the
+feature narrower than a sample spacing still lifts the track. A pose with unknown ground under a
+track is unknown (NaN), never flat; only a short hole inside the track's span, with sensed ground
+on both sides, is bridged (see :func:`bridge_track_holes`). Path distances are the 3-D distance travelled, the
 horizontal arc length divided by cos(pitch) along the way, so they match odometry.
 """
 
@@ -23,6 +24,9 @@ FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
 _FILLED_SHARE = 0.1
+MAX_BRIDGED_SAMPLES = (
+    2  # a hole of up to this many track samples (14 cm) inside the track is bridged
+)
 
 
 def arc_poses(
@@ -72,9 +76,11 @@ class PoseEvaluator:
         self.solver = RestingSolver(centres, half_width_m)
         spacing = track_length_m / (n - 1)
         k = max(1, int(np.ceil(spacing / (0.9 * cell_m))))
-        # each window: k + 1 reads from -half to +half a step, clipped to the track
+        # each window: k + 1 reads from -half to +half a step (the end windows reach half a
+        # step beyond the track ends too: a cell there is still evidence about the ground the
+        # end rests on, and a hole under the very end would otherwise leave the pose unknown)
         offs = np.linspace(-spacing / 2, spacing / 2, k + 1)
-        along = np.clip(centres[:, None] + offs[None, :], -track_length_m / 2, track_length_m / 2)
+        along = centres[:, None] + offs[None, :]
         self._w = k + 1
         self._n = n
         # rows ordered (window offset, track, sample), left track (+Y_b) first: the window
@@ -113,6 +119,7 @@ class PoseEvaluator:
         # props up a later pose.
         sensed = _window_max(np.where(assumed, np.nan, z), shape)
         heights = np.where(np.isnan(sensed), _window_max(z, shape), sensed).reshape(2, self._n, -1)
+        heights = bridge_track_holes(heights)
         rest = self.solver.solve_tracks(heights)
         # FILLED when assumed cells carry a real share of the pose (a few isolated filled
         # holes in sensed ground do not)
@@ -121,6 +128,32 @@ class PoseEvaluator:
         else:
             filled = np.zeros(x_m.shape, bool)
         return CorridorPoses(h_m, x_m, y_m, yaw_rad, rest.roll_rad, rest.pitch_rad, filled)
+
+
+def bridge_track_holes(heights: FloatArray, max_gap: int = MAX_BRIDGED_SAMPLES) -> FloatArray:
+    """Heights (track, sample, pose) with interior holes of up to ``max_gap`` samples joined
+    linearly between the sensed samples on either side; longer holes, and holes at a track's
+    ends, stay NaN (unknown).
+
+    Such holes are strips the laser line jumped over between two frames (it runs ahead over a
+    convex slope, or a column drops out for a frame): the ground there lies below the rays that
+    passed over it, and a rigid track 5 samples longer than the hole spans it on the ground
+    either side. A frontier (no sensed ground beyond) is never bridged."""
+    nan = np.isnan(heights)
+    if not nan.any():
+        return heights
+    n = heights.shape[1]
+    idx = np.arange(n).reshape(1, n, 1)
+    prev = np.maximum.accumulate(np.where(nan, -1, idx), axis=1)
+    nxt = np.minimum.accumulate(np.where(nan, n, idx)[:, ::-1], axis=1)[:, ::-1]
+    ok = nan & (prev >= 0) & (nxt < n) & (nxt - prev - 1 <= max_gap)
+    if not ok.any():
+        return heights
+    lo = np.take_along_axis(heights, np.clip(prev, 0, n - 1), axis=1)
+    hi = np.take_along_axis(heights, np.clip(nxt, 0, n - 1), axis=1)
+    t = (idx - prev) / np.maximum(nxt - prev, 1)
+    out: FloatArray = np.where(ok, lo + t * (hi - lo), heights)
+    return out
 
 
 def _window_max(z: FloatArray, shape: tuple[int, ...]) -> FloatArray:

@@ -24,10 +24,12 @@ from numpy.typing import NDArray
 
 from mas.terrain.config import TerrainConfig
 from mas.terrain.corridor import CorridorPoses, PoseEvaluator, arc_poses, path_distances
+from mas.terrain.creep import CreepPlanner, creep_reach_m
 from mas.terrain.grid import HeightGrid, IntArray
 from mas.terrain.health import SensorHealth
 from mas.terrain.mapping import (
     ANCHOR_MAX_JUMP_M,
+    BLIND_ZONE_PLANE_TOL_M,
     anchored_height,
     blind_zone_cells,
     bridge_points,
@@ -101,6 +103,13 @@ class FullTerrainModel:
             )
         )  # (2, F): body (x, y) of the cells under both tracks
         check_fits(vehicle, c)
+        self._creep = CreepPlanner(
+            vehicle.track_length_m,
+            self._hw,
+            c.cell_m,
+            creep_reach_m(vehicle.track_length_m, c.max_ahead_m),
+        )
+        self._creep_h = 0.0  # poses to evaluate this far ahead for the creep (0: not creeping)
         reach = self.grid.reach_m
         self._r2 = reach * reach  # line points beyond the window are not kept
         # joined columns: about 0.7 cell apart for a 1.2 m wide line of this many points
@@ -192,6 +201,12 @@ class FullTerrainModel:
 
         kappa = self._curvature(v_mps, omega_rad_s, path_curvature_per_m)
         going_back = (v_mps < -self.cfg.standing_speed_mps) if reverse is None else reverse
+        creeping = (
+            r_wb is not None
+            and camera == SensorHealth.OK
+            and not going_back
+            and self._plan_creep(r_wb, kappa, v_mps)
+        )
         poses = self._evaluate(kappa)
         pitch_now = att[1] if att is not None else 0.0
         na = poses.h_m.size - 1 - self._h_behind.size
@@ -220,6 +235,8 @@ class FullTerrainModel:
                 reach_behind_m=behind_d,
             )
         status = self._status(now, camera, inclinometer, att, ahead_d)
+        if creeping and status == TerrainStatus.OK:
+            status = TerrainStatus.UNKNOWN  # known only thanks to the creep: crawl
         return self._finish(TerrainPrediction(status, samples, ahead_d, sensed_d, behind_d))
 
     @property
@@ -305,7 +322,13 @@ class FullTerrainModel:
         world += np.array([self.x_m, self.y_m, self.z_m])
         meas = world[valid]
         bridged = bridge_points(
-            self._prev_line, self._prev_valid, world, valid, stride=self._stride, cfg=self.cfg
+            self._prev_line,
+            self._prev_valid,
+            world,
+            valid,
+            stride=self._stride,
+            cfg=self.cfg,
+            up=r_wb[:, 2],
         )
         self.stats.bridged_points += bridged.shape[0]
         nb = bridged.shape[0]
@@ -350,9 +373,35 @@ class FullTerrainModel:
 
     def _fill_blind_zone(self, line: tuple[FloatArray, BoolArray], r_wb: FloatArray) -> None:
         """Paper assumption 2: the unseen ground between the tracks and the line is as the
-        vehicle's own contact plane."""
-        xb, yb = blind_zone_cells(line[0], line[1], self.p.track_length_m, self.cfg.cell_m)
-        self._fill(r_wb, xb, yb)
+        vehicle's own contact plane.
+
+        At start-up that is the paper's assumption as written. Later (standing, after turning
+        in place) only where the line itself lies on that plane: a line that landed below it
+        jumped over a drop (a ditch, a crest, a step down), and what it jumped over is a hole,
+        never assumed flat."""
+        tol = BLIND_ZONE_PLANE_TOL_M if self._startup_filled else None
+        xb, yb = blind_zone_cells(
+            line[0], line[1], self.p.track_length_m, self.cfg.cell_m, plane_tol_m=tol
+        )
+        if xb.size:
+            self._fill(r_wb, xb, yb)
+
+    def _plan_creep(self, r_wb: FloatArray, kappa: float, v: float) -> bool:
+        """The creep (mas.terrain.creep): True when it fills this cycle."""
+        self._creep_h = 0.0
+        c = self.cfg
+        if not c.creep or abs(v) > c.creep_speed_mps:
+            return False
+        half = self.p.track_length_m / 2.0
+        end = self._creep.ground_end(self.grid, self.x_m, self.y_m, self.yaw_rad, kappa)
+        if end - half >= c.creep_trigger_m:
+            return False
+        cg_end = end - c.creep_cg_margin_m
+        if cg_end <= 0.0:
+            return False
+        self._creep.fill(self.grid, self.pose, r_wb, kappa, cg_end + half)
+        self._creep_h = cg_end
+        return True
 
     def _curvature(self, v: float, w: float, commanded: float | None) -> float:
         limit = 1.0 / self._hw  # tighter than pivoting about one track is not a path
@@ -366,6 +415,7 @@ class FullTerrainModel:
 
     def _evaluate(self, kappa: float) -> CorridorPoses:
         reach = self._line_far_h - self.p.track_length_m / 2.0 + 2 * self.cfg.path_step_m
+        reach = max(reach, self._creep_h + self.cfg.path_step_m)
         na = int(np.searchsorted(self._h_ahead, max(reach, self.cfg.path_step_m), side="right"))
         h = np.concatenate(([0.0], self._h_ahead[:na], self._h_behind))
         x, y, yaw = arc_poses(self.x_m, self.y_m, self.yaw_rad, kappa, h)
@@ -411,15 +461,28 @@ class FullTerrainModel:
         return TerrainStatus.OK
 
 
+_MAX_POSE_GAP = 3  # unknown poses in a row between known ones that do not end the known reach
+
+
 def _reach(dist: FloatArray, known: BoolArray) -> tuple[float, float]:
     """(contiguously known distance from the vehicle, farthest known distance) along one side,
-    whose poses are in order of increasing distance."""
+    whose poses are in order of increasing distance.
+
+    Up to _MAX_POSE_GAP unknown poses between known ones (15 cm of travel) do not break the
+    reach: they are the poses whose front or rear sample lands in a hole the laser skipped,
+    while the poses either side, whose tracks span it, are known."""
     k = known.tolist()
     if not k:
         return 0.0, 0.0
     d = dist.tolist()
     far = max((di for di, ki in zip(d, k, strict=True) if ki), default=0.0)
-    if all(k):
-        return d[-1], far
-    first = k.index(False)
-    return (d[first - 1] if first > 0 else 0.0), far
+    last = -1  # index of the last pose of the contiguous reach
+    gap = 0
+    for i, ki in enumerate(k):
+        if ki:
+            last, gap = i, 0
+        else:
+            gap += 1
+            if gap > _MAX_POSE_GAP or last < 0:
+                break
+    return (d[last] if last >= 0 else 0.0), far

@@ -37,12 +37,17 @@ def bridge_points(
     *,
     stride: int,
     cfg: TerrainConfig,
+    up: FloatArray | None = None,
 ) -> FloatArray:
     """(M, 3) points every cell along the strip the line swept since the last cycle: the same
     camera column in consecutive lines, joined where the segment is shorter than
     ``bridge_max_m`` and flatter than ``bridge_max_dz_m``. Longer or steeper segments are
     occlusions or jumps and stay unknown. Only every ``stride``-th column is joined (columns
-    closer than ~0.7 cell sweep the same cells)."""
+    closer than ~0.7 cell sweep the same cells).
+
+    "Flatter" is measured across the vehicle's contact plane (``up``, its world normal) when
+    given: on a 16 degree incline a 0.15 m stretch of smooth slope rises 4 cm in the world but
+    not at all across the plane, while an occlusion edge is steep in either frame."""
     if prev is None or prev.shape != world.shape:
         return NO_POINTS
     cols = np.flatnonzero(valid & prev_valid)[::stride]
@@ -53,11 +58,9 @@ def bridge_points(
     d -= a
     l2 = d[:, 0] * d[:, 0]
     l2 += d[:, 1] * d[:, 1]
-    ok = (
-        (l2 > cfg.cell_m * cfg.cell_m)
-        & (l2 <= cfg.bridge_max_m**2)
-        & (np.abs(d[:, 2]) <= cfg.bridge_max_dz_m)
-    )
+    dz = d[:, 2] if up is None else d @ up
+    ok = (l2 > cfg.cell_m * cfg.cell_m) & (l2 <= cfg.bridge_max_m**2)
+    ok &= np.abs(dz) <= cfg.bridge_max_dz_m
     if not ok.any():
         return NO_POINTS
     a, d = a[ok], d[ok]
@@ -90,17 +93,42 @@ def anchored_height(
     return float(resid[resid >= top - CONTACT_BAND_M].mean())
 
 
+BLIND_ZONE_PLANE_TOL_M = 0.04  # a line point this close to the contact plane continues it
+BLIND_ZONE_MAX_GAP_M = 0.06  # never interpolate the fill across a longer gap along the line
+
+
 def blind_zone_cells(
-    line_b: FloatArray, valid: BoolArray, track_length_m: float, cell_m: float
+    line_b: FloatArray,
+    valid: BoolArray,
+    track_length_m: float,
+    cell_m: float,
+    *,
+    plane_tol_m: float | None = None,
 ) -> tuple[FloatArray, FloatArray]:
     """Body (x, y) every 0.7 cell from the rear of the tracks up to the line, across the line's
-    width: the ground the camera cannot see under and in front of the vehicle."""
-    yl = line_b[valid, 1]
-    xl = line_b[valid, 0]
+    width: the ground the camera cannot see under and in front of the vehicle.
+
+    With ``plane_tol_m``, only where the line lies within that height of the contact plane
+    (Z_b = 0): a line point below the plane is farther than the nominal hit because the ground
+    dropped somewhere on the way (a ditch, a crest, a step down), and the ground it jumped over
+    is a hole, not a blind zone. Such columns, and gaps along the line longer than
+    BLIND_ZONE_MAX_GAP_M between the columns kept, get no fill.
+    """
+    keep = valid
+    if plane_tol_m is not None:
+        keep = valid & (np.abs(line_b[:, 2]) <= plane_tol_m)
+    yl = line_b[keep, 1]
+    xl = line_b[keep, 0]
+    if yl.size < 2:
+        return NO_POINTS[:, 0], NO_POINTS[:, 0]
     order = np.argsort(yl)
     yl, xl = yl[order], xl[order]
     ys = np.arange(yl[0], yl[-1] + 1e-9, 0.7 * cell_m)
     x_end = np.interp(ys, yl, xl)
+    if plane_tol_m is not None:  # no fill across the line's breaks
+        j = np.clip(np.searchsorted(yl, ys), 1, yl.size - 1)
+        gap = yl[j] - yl[j - 1]
+        x_end = np.where(gap <= BLIND_ZONE_MAX_GAP_M, x_end, -np.inf)
     xs = np.arange(-track_length_m / 2.0, float(x_end.max()) + 1e-9, 0.7 * cell_m)
     gx, gy = np.meshgrid(xs, ys)
     inside = gx < x_end[:, None]

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from enum import StrEnum
 
+from vehicle.inclinometer import GYRO_STABILISATION_TAU_S
 from vehicle.limits import LimitOptions
 
 
@@ -44,10 +45,11 @@ class SupervisorConfig(LimitOptions):
         metadata={"help": "remove the acceleration error of the inclinometer (full mode)"},
     )
     inclinometer_tau_s: float = field(
-        default=0.0,
+        default=GYRO_STABILISATION_TAU_S,
         metadata={
             "ge": 0,
             "le": 10,
-            "help": "the inclinometer's own filter time constant, 0 = none",
+            "help": "the inclinometer's gyro-stabilisation time constant (the MAS's "
+            "[inclinometer] filter_tau_s: set both to the device's), 0 = none",
         },
     )

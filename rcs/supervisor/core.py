@@ -48,8 +48,12 @@ class Supervisor:
         self._budget_bad = 0
         self._budget_good = 0
         self._degraded = False
-        # the inclinometer's acceleration error, through its own filter (vehicle.inclinometer)
+        # the inclinometer's acceleration error, through its own filter (vehicle.inclinometer),
+        # removed once per new reading (steps between packets reuse it)
         self._compensator = AttitudeCompensator(self.options.inclinometer_tau_s)
+        self._reading: tuple[float, float, float, float, float | None] | None = None
+        self._reading_t = 0.0
+        self._attitude_now = (0.0, 0.0)
         self._fault: str | None = None  # latched fault, cleared by a neutral command
         self._last_terrain: TerrainPrediction | None = None
 
@@ -98,7 +102,7 @@ class Supervisor:
         w_max = self._w_max
         none_v = _clip(intended.v_mps, -p.v_rev_max_mps, p.v_max_mps)
         none_w = _clip(intended.omega_rad_s, -w_max, w_max)
-        limits = self._limits(p, terrain, state, none_v, dt)
+        limits = self._limits(p, terrain, state, none_v, now)
         target_v = _clip(none_v, limits.v_lb_mps, limits.v_ub_mps)
         # A paper-mode interval can be empty (C1/C2): clip to hi, then to the vehicle's range.
         target_w = _clip(_clip(none_w, limits.omega_lb_rad_s, limits.omega_ub_rad_s), -w_max, w_max)
@@ -133,10 +137,10 @@ class Supervisor:
     # --- pieces ------------------------------------------------------------------------------
 
     def _limits(
-        self, p: VehicleParams, terrain: TerrainPrediction, m: Measured, v_cmd: float, dt: float
+        self, p: VehicleParams, terrain: TerrainPrediction, m: Measured, v_cmd: float, now: float
     ) -> Limits:
         if self._full:
-            roll, pitch = self._attitude(m, dt)
+            roll, pitch = self._attitude(m, now)
             ms = MotionState(
                 m.v_mps,
                 roll,
@@ -156,13 +160,27 @@ class Supervisor:
         w = p.omega_max_rad_s
         return Limits(-p.v_rev_max_mps, p.v_max_mps, -w, w, -p.a_c_mps2, p.a_c_mps2)
 
-    def _attitude(self, m: Measured, dt: float) -> tuple[float, float]:
-        """The inclinometer attitude with its acceleration error removed (DESIGN.md §3)."""
+    def _attitude(self, m: Measured, now: float) -> tuple[float, float]:
+        """The inclinometer attitude with its acceleration error removed (DESIGN.md §3).
+
+        The MAS sends the raw reading (its own terrain model compensates its copy), so this is
+        the one compensation on the RCS side. It runs once per new reading: the steps between
+        two packets see the same reading and reuse the result. Without a measured a it takes
+        dv/dt between consecutive readings, as the MAS does from odometry."""
         if not self.options.compensate_inclinometer:
             return m.roll_rad, m.pitch_rad
-        return self._compensator.compensate(
-            dt, m.roll_rad, m.pitch_rad, m.a_mps2, m.v_mps * m.omega_rad_s
-        )
+        reading = (m.v_mps, m.omega_rad_s, m.roll_rad, m.pitch_rad, m.a_mps2)
+        prev = self._reading
+        if reading == prev:
+            return self._attitude_now
+        dt = now - self._reading_t if prev is not None else 0.0
+        a = m.a_mps2
+        if a is None:
+            a = (m.v_mps - prev[0]) / dt if prev is not None and dt > 1e-6 else 0.0
+        vw = m.v_mps * m.omega_rad_s
+        self._attitude_now = self._compensator.compensate(dt, m.roll_rad, m.pitch_rad, a, vw)
+        self._reading, self._reading_t = reading, now
+        return self._attitude_now
 
     def _vehicle(self, cg_height_m: float | None) -> VehicleParams:
         h = self.params.cg_height_m if cg_height_m is None else cg_height_m

@@ -36,7 +36,9 @@ class Measured:
     omega_rad_s: float = 0.0
     roll_rad: float = 0.0  # inclinometer, in {B} conventions
     pitch_rad: float = 0.0
-    a_mps2: float = 0.0  # measured longitudinal acceleration (for the inclinometer error)
+    # measured longitudinal acceleration (for the inclinometer error); None: not measured, the
+    # supervisor takes dv/dt between consecutive readings (the terrain packets carry v only)
+    a_mps2: float | None = None
     cg_height_m: float | None = None  # live CG height from the MAS; None = the configured one
     terrain_age_s: float = 0.0  # age of the terrain prediction being passed
     ta_s: float = 0.0  # the MAS's acquisition delay T_a
@@ -79,7 +81,7 @@ def _fast_ok(
         and -w_lim <= m.omega_rad_s <= w_lim
         and -_TILT <= m.roll_rad <= _TILT
         and -_TILT <= m.pitch_rad <= _TILT
-        and -50.0 <= m.a_mps2 <= 50.0
+        and (m.a_mps2 is None or -50.0 <= m.a_mps2 <= 50.0)
         and (h is None or _H_MIN_M <= h <= 5.0)
         and 0.0 <= m.terrain_age_s < _MAX_DELAY_S
         and 0.0 <= m.ta_s < _MAX_DELAY_S
@@ -118,11 +120,12 @@ def _culprit(
         ("state.omega_rad_s", m.omega_rad_s, -w_lim, w_lim),
         ("state.roll_rad", m.roll_rad, -_TILT, _TILT),
         ("state.pitch_rad", m.pitch_rad, -_TILT, _TILT),
-        ("state.a_mps2", m.a_mps2, -50.0, 50.0),
         ("state.terrain_age_s", m.terrain_age_s, 0.0, _MAX_DELAY_S),
         ("state.ta_s", m.ta_s, 0.0, _MAX_DELAY_S),
         ("state.rtt_s", m.rtt_s, 0.0, _MAX_DELAY_S),
     ]
+    if m.a_mps2 is not None:
+        checks.append(("state.a_mps2", m.a_mps2, -50.0, 50.0))
     if m.cg_height_m is not None:
         checks.append(("state.cg_height_m", m.cg_height_m, _H_MIN_M, 5.0))
     if terrain is not None:

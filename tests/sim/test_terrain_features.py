@@ -28,6 +28,29 @@ def test_ramp_slope_and_plateau():
     assert np.allclose(z, [0.0, 0.0, t, 2 * t, 2 * t], atol=1e-9)
 
 
+def test_rounded_ramp_keeps_the_plane_and_the_rise():
+    """round_m rounds foot and crest into arcs: the plane between and the total rise stay."""
+    hm = make_terrain((Ramp(start_m=(1.0, 0.0), length_m=3.0, slope_deg=16.0, round_m=1.0),))
+    t = math.tan(math.radians(16))
+    x = np.array([0.4, 1.0, 1.6, 2.5, 3.4, 4.0, 5.0])
+    z = hm.sample(x, np.zeros(x.size))
+    # flat before the foot's arc, the plane between the arcs, the full rise after the crest's
+    expected = [0.0, t / 8.0, 0.6 * t, 1.5 * t, 2.4 * t, 3.0 * t - t / 8.0, 3.0 * t]
+    assert np.allclose(z, expected, atol=1e-6)  # at each kink the arc runs r/8 x slope off it
+    slopes = np.diff(hm.sample(np.linspace(0.0, 5.0, 501), np.zeros(501))) / 0.01
+    assert slopes.max() <= t + 1e-6  # never steeper than the plane
+
+
+def test_ramp_rounding_longer_than_the_ramp_is_an_error():
+    """round_m beyond length_m would merge the two arcs: an error naming round_m."""
+    with pytest.raises(ConfigError, match="round_m"):
+        parse_feature(
+            {"kind": "ramp", "start_m": [0, 0], "length_m": 1, "slope_deg": 10, "round_m": 2},
+            "f.toml",
+            "terrain.feature[0]",
+        )
+
+
 def test_ramp_heading_turns_it():
     """A ramp heading +Y rises along +Y and not along X."""
     hm = make_terrain((Ramp(start_m=(0.0, 0.0), length_m=2.0, rise_m=0.5, heading_deg=90),))

@@ -145,10 +145,14 @@ def test_margin_shrinks_every_bound():
 
 
 def test_hold_near_stops_acceleration_far_does_not():
-    """A potential-CW uphill (pitch -22) next to the vehicle holds v; the same hill 1.2 m away does not."""
+    """A potential-CW uphill (pitch -22) next to the vehicle holds v (plus what its margined a_ub
+    allows over one latency, the ramp's own bound); the same hill 1.2 m away does not."""
     hill = TerrainSample(0.1, 0.0, R(-22))
     near = envelope(P70, flat(extra=[hill]), MotionState(v_mps=0.3, v_intended_mps=0.8), OPTS)
-    assert near.v_ub_mps == pytest.approx(0.3)
+    a_ub = G * (0.5 * math.cos(R(-22)) + math.sin(R(-22))) - OPTS.margin_g * G
+    assert 0.0 < a_ub < P70.a_c_mps2
+    assert near.v_ub_mps == pytest.approx(0.3 + a_ub * T)
+    assert near.accel_ub_mps2 == pytest.approx(a_ub)
     assert near.v_reason.constraint is Constraint.HOLD
     assert near.v_reason.pitch_case is PitchCase.POTENTIAL_CW
     assert near.accel_ub_mps2 < P70.a_c_mps2

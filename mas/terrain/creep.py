@@ -1,0 +1,111 @@
+"""The creep: paper assumption 2 applied again at a sensing frontier, bounded by the CG.
+
+A laser fixed to the body cannot see past a crest while the vehicle is still pitched up on the
+incline, nor into the shadow beyond an edge: the corridor ends at the last sensed ground, the
+supervisor stops before it, and without more the robot waits there for ever. A user expects it
+to crest the hill at a crawl and see again.
+
+So when the vehicle has (nearly) stopped at the frontier, the never-sensed ground under the
+front of its tracks takes the current contact plane (FILLED), as far as keeps the **centre of
+gravity over sensed ground**: the poses become known until the centre reaches the end of the
+sensed ground (minus ``creep_cg_margin_m``; the supervisor's ``unknown_margin_m`` comes on top),
+and the terrain status is UNKNOWN while this lasts, so the supervisor crawls. Why that much and
+no more: with its CG over ground it rests on and the front over ground that can only be lower
+(the laser would have hit anything standing above its ray), a rigid vehicle at crawl speed
+rests as it does now whatever the unseen ground is, even a cliff. On a rounded crest the body
+pitches down as the CG moves over the sensed part of the curve, the line comes back onto the
+ground beyond, the sensed ground grows and the creep moves on with it. A sharp crest or an edge
+keeps its secret until the CG passes it, which the creep never allows: there the robot stops
+with its front over the edge (docs/terrain.md, "Known limits").
+
+The frontier is found on sensed cells only (MEASURED or BRIDGED, never FILLED), so the creep is
+anchored to the world: filling does not move it on.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mas.terrain.corridor import arc_poses
+from mas.terrain.grid import BRIDGED, MEASURED, HeightGrid
+
+FloatArray = NDArray[np.float64]
+
+_HOLE_M = 0.15  # an unsensed stretch this long ends the sensed ground (shorter ones are
+# holes the pose evaluator bridges, mas.terrain.corridor.bridge_track_holes)
+
+
+class CreepPlanner:
+    """Where the sensed ground ends ahead of the tracks, and the cells the creep may fill."""
+
+    def __init__(self, track_length_m: float, half_width_m: float, cell_m: float, reach_m: float):
+        self.half_len = track_length_m / 2.0
+        self.hw = half_width_m
+        self.step = 0.7 * cell_m
+        self._run = max(1, round(_HOLE_M / self.step))
+        self.h = np.arange(0.0, reach_m + 1e-9, self.step)  # along the path from the centre
+        # lateral offsets of the filled strip: the track centre line and a cell either side
+        self._lat = np.array([-cell_m, 0.0, cell_m])
+
+    def _tracks(
+        self, x: float, y: float, yaw: float, kappa: float
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+        px, py, pyaw = arc_poses(x, y, yaw, kappa, self.h)
+        nx, ny = -np.sin(pyaw), np.cos(pyaw)  # left normal
+        return px, py, nx, ny, pyaw
+
+    def ground_end(self, grid: HeightGrid, x: float, y: float, yaw: float, kappa: float) -> float:
+        """Path distance from the centre to where the sensed ground under either track ends
+        (the first unsensed stretch of _HOLE_M), or the planner's reach."""
+        px, py, nx, ny, _ = self._tracks(x, y, yaw, kappa)
+        end = float(self.h[-1])
+        for side in (1.0, -1.0):
+            _, src = grid.sample(px + side * self.hw * nx, py + side * self.hw * ny)
+            sensed = (src == MEASURED) | (src == BRIDGED)
+            hole = ~sensed
+            m = self._run
+            if hole.size < m:
+                continue
+            # a run of m holes starts at i when the count of holes in [i, i + m) is m
+            c = np.concatenate(([0], np.cumsum(hole)))
+            run = (c[m:] - c[:-m]) == m
+            first = np.flatnonzero(run)
+            if first.size:
+                end = min(end, float(self.h[first[0]]))
+        return end
+
+    def fill(
+        self,
+        grid: HeightGrid,
+        pose: tuple[float, float, float, float],
+        r_wb: FloatArray,
+        kappa: float,
+        upto_m: float,
+    ) -> None:
+        """Never-sensed cells under both tracks up to path distance ``upto_m`` from the centre
+        take the current contact plane (FILLED)."""
+        x, y, yaw, z = pose
+        px, py, nx, ny, _ = self._tracks(x, y, yaw, kappa)
+        keep = self.h <= upto_m
+        px, py, nx, ny = px[keep], py[keep], nx[keep], ny[keep]
+        if px.size == 0:
+            return
+        n = r_wb[:, 2]  # the contact plane's normal in the world
+        if n[2] < 0.1:
+            return  # not a plane anything rests on
+        xs, ys = [], []
+        for side in (1.0, -1.0):
+            for lat in self._lat:
+                off = side * self.hw + lat
+                xs.append(px + off * nx)
+                ys.append(py + off * ny)
+        fx = np.concatenate(xs)
+        fy = np.concatenate(ys)
+        fz = z - (n[0] * (fx - x) + n[1] * (fy - y)) / n[2]
+        grid.write_filled(grid.index(fx, fy), fz)
+
+
+def creep_reach_m(track_length_m: float, max_ahead_m: float) -> float:
+    """How far ahead of the centre the planner looks: the corridor and the tracks' front."""
+    return max_ahead_m + track_length_m / 2.0 + 0.05
