@@ -467,6 +467,13 @@ def _dist(item: _Item) -> float:
 _PIVOT_STEP_RAD = math.radians(1.0)
 
 
+def _excess(x: float, y: float, ax: float, ay: float) -> float:
+    """How far (kx, ky) lies outside the stable rectangle |kx| <= ax, |ky| <= ay."""
+    ex = abs(x) - ax
+    ey = abs(y) - ay
+    return ex if ex > ey else ey
+
+
 def pivot_limits(
     p: VehicleParams, opts: LimitOptions, roll_rad: float, pitch_rad: float, latency_s: float
 ) -> tuple[float, float]:
@@ -479,8 +486,8 @@ def pivot_limits(
     (eq 25/27 at a = 0, v*omega = 0). One latency of turning at omega sweeps omega*T, so omega is
     limited to the safe sweep over T in each direction: on a side slope turning either way
     lowers the roll (no limit); across a diagonal slope, turning toward the fall line's normal
-    raises it. Where even the current attitude is unstable nothing is limited here: the v rules
-    stop the vehicle.
+    raises it. Where the current attitude is already outside (the margin has been eaten into),
+    only turning that brings it back is allowed, at any rate.
     """
     w_max = p.omega_max_rad_s
     mu = opts.margin_g
@@ -490,8 +497,14 @@ def pivot_limits(
     ax = p.track_length_m / (2.0 * p.cg_height_m) * kz - mu
     ay = p.track_width_m / (2.0 * p.cg_height_m) * kz - mu
     rho2 = kx * kx + ky * ky
-    if ax <= 0.0 or ay <= 0.0 or abs(kx) > ax or abs(ky) > ay:
-        return -w_max, w_max
+    if ax <= 0.0 or ay <= 0.0:
+        return -w_max, w_max  # no heading is stable: the v rules stop the vehicle
+    if abs(kx) > ax or abs(ky) > ay:
+        now = _excess(kx, ky, ax, ay)
+        c, s = math.cos(_PIVOT_STEP_RAD), math.sin(_PIVOT_STEP_RAD)
+        left = _excess(kx * c + ky * s, -kx * s + ky * c, ax, ay)
+        right = _excess(kx * c - ky * s, kx * s + ky * c, ax, ay)
+        return (-w_max if right < now else 0.0), (w_max if left < now else 0.0)
     r = ax if ax < ay else ay
     if rho2 <= r * r:  # no heading is unstable: the common case, no sweep
         return -w_max, w_max

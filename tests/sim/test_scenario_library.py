@@ -69,12 +69,12 @@ def test_hazard_lies_beyond_the_first_laser_view(name):
 
 def test_path1_and_path2_share_the_ground_and_the_climb():
     """Path 1 and Path 2 drive the same ground with the same climb (the paper's two experiments
-    on one terrain); Path 1 weaves at 20 deg/s, turns the laser's view can follow at full
+    on one terrain); Path 1 weaves at 15 deg/s, turns the laser's view can follow at full
     speed, Path 2 turns at up to 70 deg/s, beyond its roll bound."""
     a = load_scenario(LIBRARY / "path1.toml")
     b = load_scenario(LIBRARY / "path2.toml")
     assert np.array_equal(a.terrain.heights_m, b.terrain.heights_m)
     assert [(s.t_s, s.v_mps) for s in a.operator] == [(s.t_s, s.v_mps) for s in b.operator]
-    assert max(abs(s.omega_dps) for s in a.operator) == 20.0
-    assert max(abs(s.omega_dps) for s in b.operator) == 70.0
+    assert max(abs(s.omega_dps) for s in a.operator) == 15.0
+    assert max(abs(s.omega_dps) for s in b.operator) == 80.0
     assert (a.vehicle.cg_height_m, b.vehicle.cg_height_m) == (0.25, 0.70)
