@@ -96,6 +96,7 @@ class RestingSolver:
         self._inv_den = (1.0 / den)[:, :, None]
         self._rise3 = rise[:, None, None]
         self._inv_rise = (1.0 / rise)[:, None]
+        self._inv_fall = (1.0 / fall)[:, None]
         self._xcol = x[None, :, None]
         hiw = 0.5 / self.half_width_m
         self._mix = np.array([[0.5, 0.5], [hiw, -hiw]])  # (cL, cR) -> (z0, b)
@@ -132,12 +133,38 @@ class RestingSolver:
             return RestingPose(*(np.concatenate(f) for f in zip(*parts, strict=True)))
         return RestingPose(*self._solve(z))
 
+    def solve_tracks_rocking(self, z_m: FloatArray) -> tuple[RestingPose, RestingPose | None]:
+        """:meth:`solve_tracks`, plus the other end of every balanced pose's interval.
+
+        A balanced pose (two diagonal contacts, twisted ground) rests equally low at every
+        slope of [a_lo, a_hi]: the vehicle may rock between the two ends. The first result is
+        the tie rule's a_hi (what the simulator uses); the second takes a_lo where a pose is
+        balanced and equals the first elsewhere, or is None when no pose is balanced. One
+        max-plus convolution serves both. For at most one chunk of poses (the terrain model's
+        corridor)."""
+        z = np.asarray(z_m, dtype=np.float64)
+        if z.ndim != 3 or z.shape[:2] != (2, self.n) or z.shape[2] > self._chunk:
+            raise ValueError(
+                f"RestingSolver.solve_tracks_rocking: z_m must be (2, {self.n}, poses), at "
+                f"most {self._chunk} poses"
+            )
+        hi, lo = self._solve_ends(z, rocking=True)
+        return RestingPose(*hi), (RestingPose(*lo) if lo is not None else None)
+
     def _solve(self, z: FloatArray) -> tuple[FloatArray, ...]:
         """(roll, pitch, z0, a, b) for at most one chunk of poses, heights (2, N, P)."""
+        return self._solve_ends(z, rocking=False)[0]
+
+    def _solve_ends(
+        self, z: FloatArray, *, rocking: bool
+    ) -> tuple[tuple[FloatArray, ...], tuple[FloatArray, ...] | None]:
+        """The tie rule's poses, and with ``rocking`` the a_lo poses (None when no pose is
+        balanced)."""
         c = self._c
         p = z.shape[2]
+        lo: tuple[FloatArray, ...] | None = None
         if p == 0:
-            return (np.zeros(0),) * 5
+            return (np.zeros(0),) * 5, None
         skew, band, cols = _work_buffers(self.n, p)
         # max-plus convolution: band[i, j] is skew[i, i + j]; the rest of skew stays -inf
         np.add(z[0][:, None, :], z[1][None, :, :], out=band)
@@ -155,8 +182,17 @@ class RestingSolver:
         hc = h[c]
         balanced = flat[best, cols] <= hc + _TIE_M
         if balanced.any():
+            if rocking:
+                # the bottom of the interval: the smallest slope keeping every falling line
+                # <= H_c
+                a_lo = np.where(balanced, ((h[c + 1 :] - hc) * self._inv_fall).max(axis=0), a)
+                lo = self._pose(z, a_lo)
             # the top of the optimal interval: the largest slope keeping every rising line <= H_c
             a = np.where(balanced, ((hc - h[:c]) * self._inv_rise).min(axis=0), a)
+        return self._pose(z, a), lo
+
+    def _pose(self, z: FloatArray, a: FloatArray) -> tuple[FloatArray, ...]:
+        """(roll, pitch, z0, a, b) resting at slope ``a`` (clamped) on heights (2, N, P)."""
         np.minimum(np.maximum(a, -MAX_SLOPE, out=a), MAX_SLOPE, out=a)
         cont = (z - a * self._xcol).max(axis=1)  # (2, P): contact height under each track centre
         z0, b = self._mix @ cont  # centre height and cross slope

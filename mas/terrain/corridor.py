@@ -18,15 +18,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mas.terrain.grid import FILLED, HeightGrid
-from vehicle.pose import RestingSolver
+from vehicle.pose import RestingPose, RestingSolver
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
 _FILLED_SHARE = 0.1
-MAX_BRIDGED_SAMPLES = (
-    2  # a hole of up to this many track samples (14 cm) inside the track is bridged
-)
+# a hole of up to this many track samples (14 cm) inside a track is bridged
+MAX_BRIDGED_SAMPLES = 2
+# a rocking pose's other end this close to tipping at rest (units of g) is the prediction
+ROCK_MARGIN_G = 0.1
 
 
 def arc_poses(
@@ -69,7 +70,13 @@ class PoseEvaluator:
     """
 
     def __init__(
-        self, track_length_m: float, track_step_m: float, half_width_m: float, cell_m: float
+        self,
+        track_length_m: float,
+        track_step_m: float,
+        half_width_m: float,
+        cell_m: float,
+        *,
+        cg_height_m: float | None = None,
     ) -> None:
         n = max(2, int(np.ceil(track_length_m / track_step_m)) + 1)
         centres = np.linspace(-track_length_m / 2, track_length_m / 2, n)
@@ -93,6 +100,12 @@ class PoseEvaluator:
         self._to_x = np.stack((a, -c), axis=1)  # x = along cos - across sin
         self._to_y = np.stack((c, a), axis=1)  # y = along sin + across cos
         self.half_width_m = half_width_m
+        # static levers for judging the two ends of a rocking (balanced) pose; None: the tie rule
+        self._levers = (
+            (track_length_m / (2.0 * cg_height_m), half_width_m / cg_height_m)
+            if cg_height_m
+            else None
+        )
 
     def evaluate(
         self,
@@ -120,14 +133,34 @@ class PoseEvaluator:
         sensed = _window_max(np.where(assumed, np.nan, z), shape)
         heights = np.where(np.isnan(sensed), _window_max(z, shape), sensed).reshape(2, self._n, -1)
         heights = bridge_track_holes(heights)
-        rest = self.solver.solve_tracks(heights)
+        roll, pitch = self._rest(heights)
         # FILLED when assumed cells carry a real share of the pose (a few isolated filled
         # holes in sensed ground do not)
         if assumed.any():
             filled = assumed.sum(axis=0) > _FILLED_SHARE * src.shape[0]
         else:
             filled = np.zeros(x_m.shape, bool)
-        return CorridorPoses(h_m, x_m, y_m, yaw_rad, rest.roll_rad, rest.pitch_rad, filled)
+        return CorridorPoses(h_m, x_m, y_m, yaw_rad, roll, pitch, filled)
+
+    def _rest(self, heights: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """(roll, pitch) per pose. On twisted ground a pose balances on two diagonal contacts
+        and may rock between the ends of an interval of rests (vehicle.pose). The prediction is
+        the tie rule's end (the simulator's), unless the other end comes within ROCK_MARGIN_G
+        of tipping at rest (eq 25/27) with less margin: then the supervisor must see the roll
+        the vehicle may fall into (a twisted approach to a steep side slope flips the rest by
+        14 degrees within 4 cm)."""
+        if self._levers is None or heights.shape[2] > self.solver._chunk:
+            rest = self.solver.solve_tracks(heights)
+            return rest.roll_rad, rest.pitch_rad
+        hi, lo = self.solver.solve_tracks_rocking(heights)
+        if lo is None:
+            return hi.roll_rad, hi.pitch_rad
+        m_lo = _static_margin(lo, self._levers)
+        worse = (m_lo < ROCK_MARGIN_G) & (m_lo < _static_margin(hi, self._levers))
+        return (
+            np.where(worse, lo.roll_rad, hi.roll_rad),
+            np.where(worse, lo.pitch_rad, hi.pitch_rad),
+        )
 
 
 def bridge_track_holes(heights: FloatArray, max_gap: int = MAX_BRIDGED_SAMPLES) -> FloatArray:
@@ -153,6 +186,17 @@ def bridge_track_holes(heights: FloatArray, max_gap: int = MAX_BRIDGED_SAMPLES) 
     hi = np.take_along_axis(heights, np.clip(nxt, 0, n - 1), axis=1)
     t = (idx - prev) / np.maximum(nxt - prev, 1)
     out: FloatArray = np.where(ok, lo + t * (hi - lo), heights)
+    return out
+
+
+def _static_margin(rest: RestingPose, levers: tuple[float, float]) -> FloatArray:
+    """Static stability margin (units of g, at a = 0 and v*omega = 0) of each pose."""
+    lp, lr = levers
+    kx = np.sin(rest.pitch_rad)
+    cp = np.cos(rest.pitch_rad)
+    ky = np.sin(rest.roll_rad) * cp
+    kz = np.cos(rest.roll_rad) * cp
+    out: FloatArray = np.minimum(lp * kz - np.abs(kx), lr * kz - np.abs(ky))
     return out
 
 

@@ -19,7 +19,10 @@ keeps its secret until the CG passes it, which the creep never allows: there the
 with its front over the edge (docs/terrain.md, "Known limits").
 
 The frontier is found on sensed cells only (MEASURED or BRIDGED, never FILLED), so the creep is
-anchored to the world: filling does not move it on.
+anchored to the world: filling does not move it on. A gap with sensed ground beyond it (within
+half a track length) is no frontier but a hole in the map: a shadow, or ground the line jumped
+over; the current plane says nothing about it, so it is never filled and the robot stops
+before it as before any unknown ground.
 """
 
 from __future__ import annotations
@@ -55,11 +58,16 @@ class CreepPlanner:
         nx, ny = -np.sin(pyaw), np.cos(pyaw)  # left normal
         return px, py, nx, ny, pyaw
 
-    def ground_end(self, grid: HeightGrid, x: float, y: float, yaw: float, kappa: float) -> float:
-        """Path distance from the centre to where the sensed ground under either track ends
-        (the first unsensed stretch of _HOLE_M), or the planner's reach."""
+    def ground_end(
+        self, grid: HeightGrid, x: float, y: float, yaw: float, kappa: float
+    ) -> tuple[float, bool]:
+        """(path distance from the centre to where the sensed ground under either track ends
+        (the first unsensed stretch of _HOLE_M), or the planner's reach; whether that is a
+        frontier: no sensed ground follows within half a track length)."""
         px, py, nx, ny, _ = self._tracks(x, y, yaw, kappa)
         end = float(self.h[-1])
+        frontier = True
+        beyond = max(1, round(self.half_len / self.step))
         for side in (1.0, -1.0):
             _, src = grid.sample(px + side * self.hw * nx, py + side * self.hw * ny)
             sensed = (src == MEASURED) | (src == BRIDGED)
@@ -72,8 +80,13 @@ class CreepPlanner:
             run = (c[m:] - c[:-m]) == m
             first = np.flatnonzero(run)
             if first.size:
-                end = min(end, float(self.h[first[0]]))
-        return end
+                i = int(first[0])
+                if float(self.h[i]) < end:
+                    end = float(self.h[i])
+                    frontier = not bool(sensed[i + m : i + m + beyond].any())
+                elif float(self.h[i]) == end and sensed[i + m : i + m + beyond].any():
+                    frontier = False
+        return end, frontier
 
     def fill(
         self,

@@ -45,6 +45,9 @@ FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
 
+_TURNED_RAD = math.radians(10.0)  # turned in place this far: the blind zone is new ground
+
+
 @dataclass(frozen=True)
 class CorridorProfile:
     """Every pose evaluated this cycle (for tests, the console and logs).
@@ -90,7 +93,13 @@ class FullTerrainModel:
         c = self.cfg
         self.grid = HeightGrid(c.cell_m, c.window_m)
         self._hw = vehicle.track_width_m / 2.0
-        self._poses = PoseEvaluator(vehicle.track_length_m, c.track_step_m, self._hw, c.cell_m)
+        self._poses = PoseEvaluator(
+            vehicle.track_length_m,
+            c.track_step_m,
+            self._hw,
+            c.cell_m,
+            cg_height_m=vehicle.cg_height_m,
+        )
         fx = np.linspace(
             -vehicle.track_length_m / 2,
             vehicle.track_length_m / 2,
@@ -136,6 +145,7 @@ class FullTerrainModel:
         self._line_far_h = 0.0  # horizontal reach of the sensed terrain ahead
         self._startup_filled = False
         self._standing = True
+        self._yaw_moving = 0.0  # heading when last driving: turning in place since unveils ground
         self.profile: CorridorProfile | None = None
         self.stats = FullStats()
 
@@ -187,6 +197,8 @@ class FullTerrainModel:
         r_wb = rotation(att[0], att[1], self.yaw_rad) if att is not None else None
 
         self._standing = abs(v_mps) < self.cfg.standing_speed_mps
+        if not self._standing:
+            self._yaw_moving = self.yaw_rad
         line = self._usable_line(points_b) if camera == SensorHealth.OK else None
         if r_wb is not None:
             if line is not None and self._should_fill_blind_zone(v_mps):
@@ -311,9 +323,11 @@ class FullTerrainModel:
         foot_xy = r_wb[:2, :2] @ self._foot_b
         foot_idx = grid.index(foot_xy[0] + self.x_m, foot_xy[1] + self.y_m)
         self._anchor_height(r_wb, foot_idx)
-        if self._standing:
-            # it rests there, so never-sensed cells under the tracks (after turning in place)
-            # take its plane; while driving they are holes it passes over, left alone
+        if self._standing and (not self._startup_filled or self._turned_in_place()):
+            # it rests there, so never-sensed cells under the tracks (at start-up, after
+            # turning in place) take its plane. Otherwise they are holes the line jumped over:
+            # the tracks may span them in the air (on twisted ground a corner hangs 10 cm above
+            # the ground), so the plane is only an upper bound there and would prop poses up.
             grid.write_filled(foot_idx, r_wb[2, :2] @ self._foot_b + self.z_m)
         if line is None:
             return
@@ -367,9 +381,17 @@ class FullTerrainModel:
         mode = self.cfg.blind_zone_fill
         if mode == "off":
             return False
-        if mode == "standing" and abs(v) < self.cfg.standing_speed_mps:
+        if not self._startup_filled:
             return True
-        return not self._startup_filled
+        # Standing after turning in place: the ground between the tracks and the line on the new
+        # heading was never in front of the laser. Standing after driving on, it was: what is
+        # still unknown there is a hole the line jumped over, not a blind zone.
+        return (
+            mode == "standing" and abs(v) < self.cfg.standing_speed_mps and self._turned_in_place()
+        )
+
+    def _turned_in_place(self) -> bool:
+        return abs(math.remainder(self.yaw_rad - self._yaw_moving, math.tau)) > _TURNED_RAD
 
     def _fill_blind_zone(self, line: tuple[FloatArray, BoolArray], r_wb: FloatArray) -> None:
         """Paper assumption 2: the unseen ground between the tracks and the line is as the
@@ -393,8 +415,8 @@ class FullTerrainModel:
         if not c.creep or abs(v) > c.creep_speed_mps:
             return False
         half = self.p.track_length_m / 2.0
-        end = self._creep.ground_end(self.grid, self.x_m, self.y_m, self.yaw_rad, kappa)
-        if end - half >= c.creep_trigger_m:
+        end, frontier = self._creep.ground_end(self.grid, self.x_m, self.y_m, self.yaw_rad, kappa)
+        if not frontier or end - half >= c.creep_trigger_m:
             return False
         cg_end = end - c.creep_cg_margin_m
         if cg_end <= 0.0:
