@@ -19,13 +19,19 @@ keeps its secret until the CG passes it, which the creep never allows: there the
 with its front over the edge (docs/terrain.md, "Known limits").
 
 The frontier is found on sensed cells only (MEASURED or BRIDGED, never FILLED), so the creep is
-anchored to the world: filling does not move it on. A gap with sensed ground beyond it (within
-half a track length) is no frontier but a hole in the map: a shadow, or ground the line jumped
-over; the current plane says nothing about it, so it is never filled and the robot stops
-before it as before any unknown ground.
+anchored to the world: filling does not move it on.
+
+A gap with sensed ground beyond it is no frontier but a hole in the map: ground the camera was
+down for (a stall), a shadow behind a bump or an edge, ground the line jumped over. The current
+plane says nothing about it. A gap no longer than half the track (less a margin) is spanned: with
+the CG anywhere over it, the tracks rest on sensed ground on both sides, so the creep crawls over
+it, the gap taking the straight line between the sensed ground on either side (FILLED). A longer
+gap (a ditch) is never filled: the robot stops before it as before any unknown ground.
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -39,6 +45,24 @@ _HOLE_M = 0.15  # an unsensed stretch this long ends the sensed ground (shorter 
 # holes the pose evaluator bridges, mas.terrain.corridor.bridge_track_holes)
 
 
+_SPAN_MARGIN_M = 0.05  # a gap this much shorter than half the track is spanned
+
+
+class Gap(NamedTuple):
+    """The first unsensed stretch under one track: sample indices along the path."""
+
+    start: int
+    resume: int | None  # first sensed sample after it within reach, None: a frontier
+
+
+class Frontier(NamedTuple):
+    """What the planner found ahead: where the sensed ground first ends, and how."""
+
+    end_m: float  # path distance from the centre to the first gap under either track
+    kind: str  # "none" (sensed to the reach), "frontier", "span" (short gaps), "blocked"
+    gaps: tuple[Gap | None, Gap | None]  # left, right
+
+
 class CreepPlanner:
     """Where the sensed ground ends ahead of the tracks, and the cells the creep may fill."""
 
@@ -47,6 +71,8 @@ class CreepPlanner:
         self.hw = half_width_m
         self.step = 0.7 * cell_m
         self._run = max(1, round(_HOLE_M / self.step))
+        self._span = max(0, round((self.half_len - _SPAN_MARGIN_M) / self.step))
+        self._beyond = max(1, round(self.half_len / self.step))
         self.h = np.arange(0.0, reach_m + 1e-9, self.step)  # along the path from the centre
         # lateral offsets of the filled strip: the track centre line and a cell either side
         self._lat = np.array([-cell_m, 0.0, cell_m])
@@ -60,33 +86,69 @@ class CreepPlanner:
 
     def ground_end(
         self, grid: HeightGrid, x: float, y: float, yaw: float, kappa: float
-    ) -> tuple[float, bool]:
-        """(path distance from the centre to where the sensed ground under either track ends
-        (the first unsensed stretch of _HOLE_M), or the planner's reach; whether that is a
-        frontier: no sensed ground follows within half a track length)."""
+    ) -> Frontier:
+        """Where the sensed ground under either track first ends (an unsensed stretch of
+        _HOLE_M), and whether that is a frontier (no sensed ground within half a track beyond),
+        a gap the tracks span (sensed ground resumes within half a track less a margin) or a
+        longer gap (blocked)."""
         px, py, nx, ny, _ = self._tracks(x, y, yaw, kappa)
         end = float(self.h[-1])
-        frontier = True
-        beyond = max(1, round(self.half_len / self.step))
+        gaps: list[Gap | None] = []
         for side in (1.0, -1.0):
             _, src = grid.sample(px + side * self.hw * nx, py + side * self.hw * ny)
-            sensed = (src == MEASURED) | (src == BRIDGED)
-            hole = ~sensed
-            m = self._run
-            if hole.size < m:
+            gaps.append(self._gap((src == MEASURED) | (src == BRIDGED)))
+        starts = [float(self.h[g.start]) for g in gaps if g is not None]
+        if not starts:
+            return Frontier(end, "none", (gaps[0], gaps[1]))
+        end = min(starts)
+        kinds = set()
+        for g in gaps:
+            if g is None:
                 continue
-            # a run of m holes starts at i when the count of holes in [i, i + m) is m
-            c = np.concatenate(([0], np.cumsum(hole)))
-            run = (c[m:] - c[:-m]) == m
-            first = np.flatnonzero(run)
-            if first.size:
-                i = int(first[0])
-                if float(self.h[i]) < end:
-                    end = float(self.h[i])
-                    frontier = not bool(sensed[i + m : i + m + beyond].any())
-                elif float(self.h[i]) == end and sensed[i + m : i + m + beyond].any():
-                    frontier = False
-        return end, frontier
+            if g.resume is None:
+                kinds.add("frontier")
+            elif g.resume - g.start <= self._span:
+                kinds.add("span")
+            else:
+                kinds.add("blocked")
+        kind = next(k for k in ("blocked", "frontier", "span") if k in kinds)
+        return Frontier(end, kind, (gaps[0], gaps[1]))
+
+    def _gap(self, sensed: NDArray[np.bool_]) -> Gap | None:
+        hole = ~sensed
+        m = self._run
+        if hole.size < m:
+            return None
+        # a run of m holes starts at i when the count of holes in [i, i + m) is m
+        c = np.concatenate(([0], np.cumsum(hole)))
+        first = np.flatnonzero((c[m:] - c[:-m]) == m)
+        if not first.size:
+            return None
+        i = int(first[0])
+        after = np.flatnonzero(sensed[i + m : i + m + self._beyond])
+        return Gap(i, i + m + int(after[0]) if after.size else None)
+
+    def span(
+        self, grid: HeightGrid, pose: tuple[float, float, float, float], kappa: float, f: Frontier
+    ) -> None:
+        """Never-sensed cells of each short gap take the straight line between the sensed
+        ground on either side of it (FILLED)."""
+        x, y, yaw, _ = pose
+        px, py, nx, ny, _ = self._tracks(x, y, yaw, kappa)
+        for side, g in zip((1.0, -1.0), f.gaps, strict=True):
+            if g is None or g.resume is None or g.resume - g.start > self._span or g.start < 1:
+                continue
+            ends = np.array([g.start - 1, g.resume])
+            off = side * self.hw
+            z_end, _ = grid.sample(px[ends] + off * nx[ends], py[ends] + off * ny[ends])
+            if not np.all(np.isfinite(z_end)):
+                continue
+            k = np.arange(g.start, g.resume)
+            t = (k - ends[0]) / (ends[1] - ends[0])
+            z = z_end[0] + t * (z_end[1] - z_end[0])
+            xs = [px[k] + (off + lat) * nx[k] for lat in self._lat]
+            ys = [py[k] + (off + lat) * ny[k] for lat in self._lat]
+            grid.write_filled(grid.index(np.concatenate(xs), np.concatenate(ys)), np.tile(z, 3))
 
     def fill(
         self,

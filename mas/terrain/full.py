@@ -415,10 +415,14 @@ class FullTerrainModel:
         if not c.creep or abs(v) > c.creep_speed_mps:
             return False
         half = self.p.track_length_m / 2.0
-        end, frontier = self._creep.ground_end(self.grid, self.x_m, self.y_m, self.yaw_rad, kappa)
-        if not frontier or end - half >= c.creep_trigger_m:
+        f = self._creep.ground_end(self.grid, self.x_m, self.y_m, self.yaw_rad, kappa)
+        if f.kind in ("none", "blocked") or f.end_m - half >= c.creep_trigger_m:
             return False
-        cg_end = end - c.creep_cg_margin_m
+        self._creep.span(self.grid, self.pose, kappa, f)
+        if f.kind == "span":
+            self._creep_h = f.end_m + half
+            return True
+        cg_end = f.end_m - c.creep_cg_margin_m
         if cg_end <= 0.0:
             return False
         self._creep.fill(self.grid, self.pose, r_wb, kappa, cg_end + half)
@@ -492,19 +496,20 @@ def _reach(dist: FloatArray, known: BoolArray) -> tuple[float, float]:
 
     Up to _MAX_POSE_GAP unknown poses between known ones (15 cm of travel) do not break the
     reach: they are the poses whose front or rear sample lands in a hole the laser skipped,
-    while the poses either side, whose tracks span it, are known."""
+    while the poses either side, whose tracks span it, are known. The vehicle's own pose (where
+    it stands) counts as the known pose before the first."""
     k = known.tolist()
     if not k:
         return 0.0, 0.0
     d = dist.tolist()
     far = max((di for di, ki in zip(d, k, strict=True) if ki), default=0.0)
-    last = -1  # index of the last pose of the contiguous reach
+    last = -1  # index of the last pose of the contiguous reach (-1: where the vehicle stands)
     gap = 0
     for i, ki in enumerate(k):
         if ki:
             last, gap = i, 0
         else:
             gap += 1
-            if gap > _MAX_POSE_GAP or last < 0:
+            if gap > _MAX_POSE_GAP:
                 break
     return (d[last] if last >= 0 else 0.0), far

@@ -104,8 +104,9 @@ class Supervisor:
         none_w = _clip(intended.omega_rad_s, -w_max, w_max)
         limits = self._limits(p, terrain, state, none_v, now)
         target_v = _clip(none_v, limits.v_lb_mps, limits.v_ub_mps)
+        path_w = none_w * _path_share(target_v, none_v) if self._full else none_w
         # A paper-mode interval can be empty (C1/C2): clip to hi, then to the vehicle's range.
-        target_w = _clip(_clip(none_w, limits.omega_lb_rad_s, limits.omega_ub_rad_s), -w_max, w_max)
+        target_w = _clip(_clip(path_w, limits.omega_lb_rad_s, limits.omega_ub_rad_s), -w_max, w_max)
         if self._full:
             acc_lb, acc_ub = limits.accel_lb_mps2, limits.accel_ub_mps2
         else:
@@ -249,6 +250,25 @@ class Supervisor:
             h,
             self._degraded,
         )
+
+
+_PATH_MIN_V = 0.05  # m/s: slower commands are turns on the spot, not a path to keep
+
+
+def _path_share(v: float, v_path: float) -> float:
+    """The share of ``v_path`` that ``v`` is, for slowing down along the same path: full mode
+    scales omega with it, so a speed limit keeps the operator's curvature.
+
+    Clipping v alone would tighten the turn (omega / v grows as v falls): the corridor the MAS
+    evaluates on that tighter arc curls further out of the camera's view, the known distance
+    shrinks, v is cut again, and the robot spirals to a stop on benign ground. Commands slower
+    than _PATH_MIN_V are turns on the spot and keep their omega."""
+    if abs(v_path) < _PATH_MIN_V:
+        return 1.0
+    share = v / v_path
+    if share >= 1.0:
+        return 1.0
+    return share if share > 0.0 else 0.0
 
 
 def _clip(x: float, lo: float, hi: float) -> float:

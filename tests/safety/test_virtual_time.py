@@ -27,22 +27,16 @@ def test_envelope_prevents_the_turnover_none_suffers(name):
     assert on["envelope_cutoff"] is None  # the bounds did it, not the last resort
 
 
-# benign-hills: two turn-rate clamp steps appeared once the simulated inclinometer moved to the
-# shared gyro-stabilised model (the RCS's one-cycle-older bounds are a hair looser there); kept
-# visible as a known failure until the full-mode tuning settles the shared limits.
-_KNOWN = pytest.mark.xfail(
-    reason="benign-hills: 1 turn-rate intervention, see comment", strict=False
-)
 BENIGN = [
     SCENARIOS / "path1.toml",
-    pytest.param(SCENARIOS / "benign-hills.toml", marks=_KNOWN),
+    SCENARIOS / "benign-hills.toml",
     SCENARIOS / "faults-flat.toml",
 ]
 if (SHARED / "example-ramp.toml").exists():
     BENIGN.append(SHARED / "example-ramp.toml")
 
 
-@pytest.mark.parametrize("path", BENIGN, ids=lambda p: getattr(p, "stem", "benign-hills"))
+@pytest.mark.parametrize("path", BENIGN, ids=lambda p: p.stem)
 def test_full_supervisor_is_never_clamped_on_benign_ground(path):
     """With the RCS in `full` mode the envelope never changes a command on benign scenarios,
     and the run is the same as without it (minimal interference)."""

@@ -343,3 +343,33 @@ def test_rcs_config_sections_load_and_reject_bad_values(tmp_path):
     f.write_text('[supervisor]\nmode = "safe"\n')
     with pytest.raises(ConfigError, match=r"supervisor\.mode"):
         load_rcs_config(f)
+
+
+def test_full_mode_speed_cut_keeps_the_operators_curvature():
+    """full: when a limit cuts v, omega is cut in proportion, so the robot slows along the
+    operator's arc instead of tightening it (a tighter arc leaves the camera's view)."""
+    intent = Intent(0.8, R(20))
+    sup = Supervisor(Mode.FULL, P)
+    d = run(sup, 10, intent, ground(unknown=0.3), Measured(v_mps=0.3))[-1]
+    assert 0.0 < d.target_v_mps < 0.8 and d.restricted
+    assert d.omega_rad_s / d.target_v_mps == pytest.approx(intent.omega_rad_s / intent.v_mps)
+    free = run(Supervisor(Mode.FULL, P), 10, intent, ground())[-1]
+    assert free.target_v_mps == 0.8 and free.omega_rad_s == pytest.approx(R(20))
+
+
+@pytest.mark.parametrize("mode", [Mode.NONE, Mode.INCLINOMETER])
+def test_other_modes_keep_omega_under_a_speed_cut(mode):
+    """Only full scales omega with a speed cut: none and inclinometer pass the operator's omega."""
+    sup = Supervisor(mode, P)
+    d = run(sup, 10, Intent(0.8, R(20)), ground(unknown=0.3), Measured(v_mps=0.3))[-1]
+    assert d.omega_rad_s == pytest.approx(R(20))
+
+
+def test_full_mode_turn_on_the_spot_keeps_its_omega():
+    """A command slower than 5 cm/s is a turn on the spot: a stop before unknown ground keeps
+    its omega (the pivot that looks around), and a stopped arc command turns nothing."""
+    sup = Supervisor(Mode.FULL, P)
+    d = run(sup, 10, Intent(0.03, R(30)), ground(unknown=0.0))[-1]
+    assert d.target_v_mps == 0.0 and d.omega_rad_s == pytest.approx(R(30))
+    arc = run(Supervisor(Mode.FULL, P), 10, Intent(0.8, R(30)), ground(unknown=0.0))[-1]
+    assert arc.target_v_mps == 0.0 and arc.omega_rad_s == 0.0
