@@ -104,7 +104,7 @@ class Supervisor:
         none_w = _clip(intended.omega_rad_s, -w_max, w_max)
         limits = self._limits(p, terrain, state, none_v, now)
         target_v = _clip(none_v, limits.v_lb_mps, limits.v_ub_mps)
-        path_w = none_w * _path_share(target_v, none_v) if self._full else none_w
+        path_w = none_w * _path_share(target_v, none_v, state.v_mps) if self._full else none_w
         # A paper-mode interval can be empty (C1/C2): clip to hi, then to the vehicle's range.
         target_w = _clip(_clip(path_w, limits.omega_lb_rad_s, limits.omega_ub_rad_s), -w_max, w_max)
         if self._full:
@@ -255,20 +255,25 @@ class Supervisor:
 _PATH_MIN_V = 0.05  # m/s: slower commands are turns on the spot, not a path to keep
 
 
-def _path_share(v: float, v_path: float) -> float:
+def _path_share(v: float, v_path: float, v_now: float) -> float:
     """The share of ``v_path`` that ``v`` is, for slowing down along the same path: full mode
     scales omega with it, so a speed limit keeps the operator's curvature.
 
     Clipping v alone would tighten the turn (omega / v grows as v falls): the corridor the MAS
     evaluates on that tighter arc curls further out of the camera's view, the known distance
     shrinks, v is cut again, and the robot spirals to a stop on benign ground. Commands slower
-    than _PATH_MIN_V are turns on the spot and keep their omega."""
+    than _PATH_MIN_V are turns on the spot and keep their omega. A cut to v = 0 brakes along the
+    path (no turn while moving, ``v_now``); once standing, the closest safe motion to the
+    operator's is the turn on the spot, which also brings new ground into view (without it the
+    robot would wait for ever before a hole in the map)."""
     if abs(v_path) < _PATH_MIN_V:
         return 1.0
     share = v / v_path
     if share >= 1.0:
         return 1.0
-    return share if share > 0.0 else 0.0
+    if share <= 0.0:
+        return 1.0 if abs(v_now) < _PATH_MIN_V else 0.0
+    return share
 
 
 def _clip(x: float, lo: float, hi: float) -> float:

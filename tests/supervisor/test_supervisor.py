@@ -367,9 +367,18 @@ def test_other_modes_keep_omega_under_a_speed_cut(mode):
 
 def test_full_mode_turn_on_the_spot_keeps_its_omega():
     """A command slower than 5 cm/s is a turn on the spot: a stop before unknown ground keeps
-    its omega (the pivot that looks around), and a stopped arc command turns nothing."""
+    its omega (the pivot that looks around)."""
     sup = Supervisor(Mode.FULL, P)
     d = run(sup, 10, Intent(0.03, R(30)), ground(unknown=0.0))[-1]
     assert d.target_v_mps == 0.0 and d.omega_rad_s == pytest.approx(R(30))
-    arc = run(Supervisor(Mode.FULL, P), 10, Intent(0.8, R(30)), ground(unknown=0.0))[-1]
-    assert arc.target_v_mps == 0.0 and arc.omega_rad_s == 0.0
+
+
+def test_full_mode_stop_brakes_along_the_path_then_turns_on_the_spot():
+    """An arc command cut to v = 0 turns nothing while the robot still moves (it brakes along
+    the path); once it stands, the operator's omega turns it on the spot (new ground in view)."""
+    intent = Intent(0.8, R(30))
+    moving = run(Supervisor(Mode.FULL, P), 3, intent, ground(unknown=0.0), Measured(v_mps=0.4))
+    assert all(d.target_v_mps == 0.0 and d.omega_rad_s == 0.0 for d in moving)
+    standing = run(Supervisor(Mode.FULL, P), 3, intent, ground(unknown=0.0), Measured(v_mps=0.0))
+    assert all(d.target_v_mps == 0.0 for d in standing)
+    assert all(d.omega_rad_s == pytest.approx(R(30)) for d in standing)
