@@ -1,9 +1,10 @@
 """The scenario library x supervisor mode table (docs/results.md, tests/integration).
 
-``python -m sim.results_table [--jobs N] [--markdown OUT.md] [--json OUT.json] [SCENARIO ...]``
-runs every shipped scenario (or the ones given) in every mode with the envelope off, in virtual
-time with rendering and vision on, and prints the table: turnover, kind, min_margin,
-restricted_s, distance_m. The numbers in docs/results.md come from here.
+``python -m sim.results_table [--jobs N] [--markdown OUT.md] [--json OUT.json] [--update DOC.md]
+[SCENARIO ...]`` runs every shipped scenario (or the ones given) in every mode with the envelope
+off, in virtual time with rendering and vision on, and prints the table: turnover, kind,
+min_margin, restricted_s, distance_m. ``--update docs/results.md`` rewrites the table between
+the document's BEGIN/END markers: the numbers in docs/results.md come from here.
 """
 
 from __future__ import annotations
@@ -22,6 +23,8 @@ from sim.runner import RunOptions, run_scenario
 from sim.scenario import load_scenario
 
 SCENARIOS_DIR = Path(__file__).resolve().parent / "scenarios"
+BEGIN = "<!-- results-table:begin (python -m sim.results_table --update docs/results.md) -->"
+END = "<!-- results-table:end -->"
 COLUMNS = ("turnover", "turnover_kind", "min_margin", "restricted_s", "distance_m")
 
 
@@ -70,6 +73,14 @@ def markdown(rows: Sequence[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def replace_table(doc: str, text: str) -> str:
+    """``doc`` with the part between the BEGIN and END markers replaced by ``text``."""
+    i, j = doc.find(BEGIN), doc.find(END)
+    if i < 0 or j < i:
+        raise ValueError("no results-table markers")
+    return doc[: i + len(BEGIN)] + "\n" + text + doc[j:]
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m sim.results_table", description=__doc__)
     parser.add_argument("scenarios", nargs="*", help="scenario files (default: the library)")
@@ -77,6 +88,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--jobs", type=int, default=1, help="worker processes")
     parser.add_argument("--markdown", help="also write the Markdown table here")
     parser.add_argument("--json", help="also write the rows as JSON here")
+    parser.add_argument("--update", help="rewrite the table between the markers of this document")
     args = parser.parse_args(argv)
     modes = [m for m in args.modes.split(",") if m]
     bad = [m for m in modes if m not in MODES]
@@ -84,6 +96,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"--modes: unknown mode {bad[0]!r}; choose from {', '.join(MODES)}", file=sys.stderr)
         return 2
     paths = [Path(s) for s in args.scenarios] or shipped_scenarios()
+    doc = None
+    if args.update:
+        try:
+            doc = Path(args.update).read_text()
+            replace_table(doc, "")
+        except (OSError, ValueError) as e:
+            print(f"--update {args.update}: {e}; add the lines {BEGIN} and {END}", file=sys.stderr)
+            return 2
     missing = [p for p in paths if not p.is_file()]
     if missing:
         print(f"{missing[0]}: no such scenario file; give a .toml path", file=sys.stderr)
@@ -101,6 +121,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         atomic_write_text(args.markdown, text)
     if args.json:
         atomic_write_json(args.json, rows)
+    if args.update and doc is not None:
+        atomic_write_text(args.update, replace_table(doc, text))
     return 0
 
 
