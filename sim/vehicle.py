@@ -144,9 +144,20 @@ class VehicleSim:
         self._solver = RestingSolver(self._offsets, hw)
         self._a_lim = self.motor.accel_limit_mps2 or params.a_c_mps2
         self._alpha_lim = math.radians(self.motor.alpha_limit_dps2)
-        roll, pitch, z, ahead = self._rest(
-            np.array([x_m]), np.array([y_m]), np.array([yaw_rad]), with_ahead=True
+        self._ahead_d = np.asarray(self.ahead_m, dtype=np.float64)
+        self._off_row = self._offsets[None, None, :]
+        self._lat_col = self._lat[None, :, None]
+        d = self._ahead_d
+        roll, pitch, z = self._rest(
+            np.array(
+                [
+                    np.concatenate([[x_m], x_m + d * math.cos(yaw_rad)]),
+                    np.concatenate([[y_m], y_m + d * math.sin(yaw_rad)]),
+                    np.full(1 + d.size, yaw_rad),
+                ]
+            )
         )
+        ahead = tuple(zip(roll[1:].tolist(), pitch[1:].tolist(), strict=True))
         if not np.isfinite(z[0]):
             raise OffMapError(
                 f"start: the vehicle at ({x_m:.2f}, {y_m:.2f}) is not fully on the map; "
@@ -193,7 +204,10 @@ class VehicleSim:
         slope = math.cos(s0.pitch_rad)
         turn = math.cos(s0.roll_rad) / slope
         v, w, x, y, yaw = s0.v_mps, s0.omega_rad_s, s0.x_m, s0.y_m, s0.yaw_rad
+        k = len(self.ahead_m)
         out = np.empty((8, steps))
+        # planar poses of the steps, then those at ahead_m beyond the last: one resting solve
+        poses = np.empty((3, steps + k))
         for i in range(steps):
             a = min(max((u_v - v) / lag, -a_lim), a_lim)
             alpha = min(max((u_w - w) / lag, -al_lim), al_lim)
@@ -205,7 +219,15 @@ class VehicleSim:
             yaw += wm * turn * dt
             v, w = v1, w1
             out[:, i] = (s0.t_s + (i + 1) * dt, x, y, yaw, v, w, a, v * w)
-        roll, pitch, z, ahead = self._rest(out[1], out[2], out[3], with_ahead=bool(self.ahead_m))
+            poses[:, i] = (x, y, yaw)
+        if k:
+            d = self._ahead_d
+            poses[0, steps:] = x + d * math.cos(yaw)
+            poses[1, steps:] = y + d * math.sin(yaw)
+            poses[2, steps:] = yaw
+        roll, pitch, z = self._rest(poses)
+        ahead = tuple(zip(roll[steps:].tolist(), pitch[steps:].tolist(), strict=True))
+        roll, pitch, z = roll[:steps], pitch[:steps], z[:steps]
         bad = ~np.isfinite(z)
         n = int(np.argmax(bad)) if bad.any() else steps
         self._off_map = n < steps
@@ -230,24 +252,12 @@ class VehicleSim:
                 self._ahead = ahead
         return traj
 
-    def _rest(
-        self, xs: FloatArray, ys: FloatArray, yaws: FloatArray, *, with_ahead: bool
-    ) -> tuple[FloatArray, FloatArray, FloatArray, tuple[tuple[float, float], ...]]:
-        """Resting poses at planar poses (and at ``ahead_m`` beyond the last), in one solve."""
-        n = xs.shape[0]
-        if with_ahead and self.ahead_m:
-            d = np.asarray(self.ahead_m)
-            heading = float(yaws[-1])
-            xs = np.concatenate([xs, xs[-1] + d * math.cos(heading)])
-            ys = np.concatenate([ys, ys[-1] + d * math.sin(heading)])
-            yaws = np.concatenate([yaws, np.full(d.shape, yaws[-1])])
-        c, s = np.cos(yaws)[None, None, :], np.sin(yaws)[None, None, :]
-        off = self._offsets[None, :, None]
-        lat = self._lat[:, None, None]
-        px = xs[None, None, :] + off * c - lat * s  # (track, samples, poses): the solver's layout
-        py = ys[None, None, :] + off * s + lat * c
-        pose = self._solver.solve_tracks(self.terrain.sample(px, py))
-        ahead = tuple(
-            (float(pose.roll_rad[i]), float(pose.pitch_rad[i])) for i in range(n, xs.shape[0])
-        )
-        return pose.roll_rad[:n], pose.pitch_rad[:n], pose.z_m[:n], ahead
+    def _rest(self, poses: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """(roll, pitch, z) resting at planar poses (3, P): rows x, y, yaw; one solve."""
+        yaws = poses[2][:, None, None]
+        c, s = np.cos(yaws), np.sin(yaws)
+        off, lat = self._off_row, self._lat_col
+        px = poses[0][:, None, None] + off * c - lat * s  # (poses, track, samples)
+        py = poses[1][:, None, None] + off * s + lat * c
+        pose = self._solver.solve_few(self.terrain.sample(px, py))
+        return pose.roll_rad, pose.pitch_rad, pose.z_m

@@ -98,6 +98,11 @@ class RestingSolver:
         self._inv_rise = (1.0 / rise)[:, None]
         self._inv_fall = (1.0 / fall)[:, None]
         self._xcol = x[None, :, None]
+        # the same tables for solve_few's pose-first layout
+        self._inv_den_first = 1.0 / den
+        self._rise_first = rise[:, None]
+        self._inv_rise_first = (1.0 / rise)[None, :]
+        self._xrow = x[None, None, :]
         hiw = 0.5 / self.half_width_m
         self._mix = np.array([[0.5, 0.5], [hiw, -hiw]])  # (cL, cR) -> (z0, b)
         self._chunk = max(1, _CHUNK_ELEMENTS // (n * (2 * n - 1) + 2 * c * c))
@@ -150,6 +155,44 @@ class RestingSolver:
             )
         hi, lo = self._solve_ends(z, rocking=True)
         return RestingPose(*hi), (RestingPose(*lo) if lo is not None else None)
+
+    def solve_few(self, z_m: FloatArray) -> RestingPose:
+        """:meth:`solve_tracks` for a few poses with the pose axis FIRST: heights (P, 2, N),
+        [:, 0] left and [:, 1] right track; the result's arrays are (P,).
+
+        The same arithmetic element by element (so bit-identical results), laid out so that the
+        inner loops run along the N samples instead of the P poses: for the simulator's few
+        poses per motor tick this runs about twice as fast as the pose-last layout, which wins
+        for the terrain model's many poses."""
+        z = np.asarray(z_m, dtype=np.float64)
+        if z.ndim != 3 or z.shape[1:] != (2, self.n):
+            raise ValueError(f"RestingSolver.solve_few: z_m must be (poses, 2, {self.n})")
+        p = z.shape[0]
+        if p == 0:
+            return RestingPose(*((np.zeros(0),) * 5))
+        c = self._c
+        skew, band, cols = _work_buffers_first(self.n, p)
+        np.add(z[:, 0, :, None], z[:, 1, None, :], out=band)
+        h = skew.max(axis=1)  # (P, 2N-1): H_m
+        tmp = np.subtract(h[:, None, c + 1 :], h[:, :c, None])
+        tmp *= self._inv_den_first
+        cross = np.multiply(tmp, self._rise_first)
+        cross += h[:, :c, None]
+        flat = cross.reshape(p, c * c)
+        best = flat.argmax(axis=1)  # NaN first, as in _solve_ends
+        a = tmp.reshape(p, c * c)[cols, best]
+        hc = h[:, c]
+        balanced = flat[cols, best] <= hc + _TIE_M
+        if balanced.any():
+            a = np.where(balanced, ((hc[:, None] - h[:, :c]) * self._inv_rise_first).min(axis=1), a)
+        np.minimum(np.maximum(a, -MAX_SLOPE, out=a), MAX_SLOPE, out=a)
+        # (2, P) contiguous, as _pose has it, so the matrix product takes the same path
+        cont = np.ascontiguousarray((z - a[:, None, None] * self._xrow).max(axis=2).T)
+        z0, b = self._mix @ cont
+        pitch = np.arctan(a)
+        np.negative(pitch, out=pitch)
+        roll = np.arctan2(b, np.hypot(1.0, a))
+        return RestingPose(roll, pitch, z0, a, b)
 
     def _solve(self, z: FloatArray) -> tuple[FloatArray, ...]:
         """(roll, pitch, z0, a, b) for at most one chunk of poses, heights (2, N, P)."""
@@ -227,6 +270,24 @@ def _work_buffers(n: int, p: int) -> WorkBuffers:
         got = (skew, band, np.arange(p))
         work[(n, p)] = got
         _local.work_bytes = used + size
+    return got
+
+
+def _work_buffers_first(n: int, p: int) -> WorkBuffers:
+    """:func:`_work_buffers` for solve_few's layout: skew (P, N, 2N-1), band[p, i, j] is
+    skew[p, i, i + j]."""
+    work: dict[tuple[int, int], WorkBuffers] | None = getattr(_local, "work_first", None)
+    if work is None:
+        work = _local.work_first = {}
+    got = work.get((n, p))
+    if got is None:
+        if len(work) >= 16:  # a few pose counts only (one motor tick's steps + look-ahead)
+            work.clear()
+        skew = np.full((p, n, 2 * n - 1), -np.inf)
+        s0, s1, s2 = skew.strides
+        band = np.ndarray((p, n, n), np.float64, buffer=skew, strides=(s0, s1 + s2, s2))
+        got = (skew, band, np.arange(p))
+        work[(n, p)] = got
     return got
 
 

@@ -107,3 +107,25 @@ def test_truth_ahead_follows_the_terrain():
     assert sim.ahead[0][1] == pytest.approx(0.0, abs=1e-9)  # footprint 0.15..0.85: still flat
     sim.advance(0.5, 0.0, 200)
     assert math.degrees(sim.ahead[0][1]) == pytest.approx(-10.0, abs=1e-6)
+
+
+def test_pose_first_solve_is_bit_identical_to_the_pose_last_solve():
+    """RestingSolver.solve_few (the simulator's layout) returns exactly solve_tracks' poses,
+    balanced (flat and twisted) and unknown (NaN) poses included."""
+    from vehicle.pose import RestingSolver, track_sample_offsets
+
+    x = track_sample_offsets(P.track_length_m, 0.02)
+    solver = RestingSolver(x, P.track_width_m / 2)
+    rng = np.random.default_rng(7)
+    for poses in (1, 3, 11):
+        z = rng.normal(0.0, 0.03, (2, x.size, poses))
+        z[:, :, 0] = 0.0  # flat: balanced
+        if poses > 1:
+            z[0, 0, 1], z[1, -1, 1] = 0.05, 0.05  # twisted: balanced on a diagonal
+        if poses > 2:
+            z[1, 5, 2] = np.nan  # unknown under one track
+        ref = solver.solve_tracks(z)
+        got = solver.solve_few(np.ascontiguousarray(z.transpose(2, 0, 1)))
+        for name in ("roll_rad", "pitch_rad", "z_m", "slope_x", "slope_y"):
+            np.testing.assert_array_equal(getattr(got, name), getattr(ref, name), err_msg=name)
+    assert solver.solve_few(np.zeros((0, 2, x.size))).roll_rad.shape == (0,)
