@@ -243,6 +243,11 @@ class Link:
         else:
             self._rejected[reason] += 1
 
+    @property
+    def rtt_smoothed_s(self) -> float | None:
+        """The smoothed round-trip time (``stats().rtt_smoothed_s`` without building the rest)."""
+        return self._rtt.smoothed_s
+
     def stats(self) -> LinkStats:
         live = [s for s in (self._current, self._next) if s is not None]
         return LinkStats(

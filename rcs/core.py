@@ -137,8 +137,7 @@ class RcsCore:
 
     def measured(self, now: float) -> tuple[TerrainPrediction | None, Measured]:
         rx = self.latest
-        st = self.link.stats()
-        rtt = st.rtt_smoothed_s or 0.0
+        rtt = self.link.rtt_smoothed_s or 0.0  # per decision: not the whole stats() snapshot
         if rx is None:
             return None, Measured(link_ok=self.link_ok, rtt_s=rtt)
         t = rx.telemetry

@@ -121,11 +121,13 @@ class _Clocked:
                     self.push(at, kind, d)
 
     def next_time(self) -> float:
-        times = [self.heap[0][0]] if self.heap else []
-        for t in (self.mas.link.get_timer(), self.rcs.get_timer()):
-            if t is not None:
-                times.append(t)
-        return min(times) if times else math.inf
+        t = self.heap[0][0] if self.heap else math.inf
+        t_mas, t_rcs = self.mas.link.get_timer(), self.rcs.get_timer()
+        if t_mas is not None and t_mas < t:
+            t = t_mas
+        if t_rcs is not None and t_rcs < t:
+            t = t_rcs
+        return t
 
 
 def run_scenario(scenario: Scenario, opts: RunOptions | None = None) -> RunResult:
@@ -154,6 +156,7 @@ def run_scenario(scenario: Scenario, opts: RunOptions | None = None) -> RunResul
     rec = _Recorder(scenario, opts, rcs)
     rcs.connect(0.0)
     interrupted = False
+    intent_t, intent = math.nan, Intent(0.0, 0.0, deadman=False)
     last_frame_t = 0.0
     last_imu_t = 0.0
     try:
@@ -161,7 +164,9 @@ def run_scenario(scenario: Scenario, opts: RunOptions | None = None) -> RunResul
             now = clk.next_time()
             if now >= t_end:
                 break
-            rcs.set_intent(_intent(world))
+            if world.now != intent_t:  # the script is a function of the world's clock
+                intent_t, intent = world.now, _intent(world)
+            rcs.set_intent(intent)
             if clk.heap and clk.heap[0][0] <= now:
                 _, kind, _, data = heapq.heappop(clk.heap)
                 if kind == _CYCLE:

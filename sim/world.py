@@ -54,6 +54,8 @@ class SimWorld:
         self.distance_m = 0.0
         self.end_reason: EndReason | None = None
         self._final = self.vehicle.state
+        self._faults_t = math.nan
+        self._faults_now: frozenset[str] = frozenset()
 
     # --- what the sensors and the operator give now ---
 
@@ -71,7 +73,10 @@ class SimWorld:
         return self.end_reason is not None
 
     def faults(self) -> frozenset[str]:
-        return self.scenario.faults_at(self.now)
+        now = self.now
+        if now != self._faults_t:  # asked many times per step by a runner: once per instant
+            self._faults_t, self._faults_now = now, self.scenario.faults_at(now)
+        return self._faults_now
 
     @property
     def link_up(self) -> bool:
