@@ -9,6 +9,10 @@ from common.cli import dispatch
 
 COMMANDS: dict[str, tuple[str, str]] = {
     "run": ("sim.commands.run", "run a scenario on the real MAS and RCS cores in virtual time"),
+    "batch": (
+        "sim.commands.batch",
+        "run scenarios x supervisor modes in virtual time: reports + CSV",
+    ),
     "drive": ("sim.commands.drive", "ground-truth run of a scenario with the `none` behaviour"),
     "check": ("sim.commands.check", "validate scenario files and summarise them"),
     "render": ("sim.commands.render", "render the laser camera frame at a scenario pose"),
