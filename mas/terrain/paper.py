@@ -81,6 +81,9 @@ class PaperTerrainModel:
         self._hist: list[_Entry] = []
         self._max_history = max_history
         self.last_contact: tuple[FloatArray, FloatArray] | None = None  # (P'_bR, P'_bL)
+        # per cycle: the displacement sums and pitches by dk, shared by both tracks and eq 13
+        # (rebuilt when the history changes; the eq 14 z_front written back does not enter them)
+        self._by_dk: tuple[FloatArray, FloatArray, FloatArray] | None = None
 
     def update(  # noqa: PLR0917 (the per-cycle contract: one positional per input)
         self,
@@ -136,6 +139,7 @@ class PaperTerrainModel:
             pitch,
             math.nan,
         )
+        self._by_dk = None
         h = self._hist
         if h and h[-1].v == 0.0 and now >= h[-1].t:
             h[-1] = entry  # no displacement since: the newer entry is at the same place
@@ -146,6 +150,18 @@ class PaperTerrainModel:
 
     def _displacements(self) -> tuple[FloatArray, FloatArray]:
         """For dk = 0..n-1: sum_{n=1..dk} v(k-n) T cos(pitch(k-n)), and the same with sin."""
+        cx, sz, _ = self._history_by_dk()
+        return cx, sz
+
+    def _history_by_dk(self) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """(cos sums, sin sums, pitch) by dk, computed once per history change."""
+        if self._by_dk is None:
+            cx, sz = self._sums()
+            pitch = np.array([e.pitch for e in self._hist])[::-1]
+            self._by_dk = (cx, sz, pitch)
+        return self._by_dk
+
+    def _sums(self) -> tuple[FloatArray, FloatArray]:
         h = self._hist
         t = np.array([e.t for e in h])
         v = np.array([e.v for e in h])
@@ -159,8 +175,7 @@ class PaperTerrainModel:
         """P'_b at D_tr for the right (0) or left (1) track: eq 10/11 and step 3."""
         h = self._hist
         pts = np.array([e.left if side else e.right for e in h])[::-1]  # index dk
-        pitch = np.array([e.pitch for e in h])[::-1]
-        disp, _ = self._displacements()
+        disp, _, pitch = self._history_by_dk()
         x_lev = pts[:, 0] * np.cos(pitch) - disp
         d_tr = self.p.d_tr_m
         hits = np.flatnonzero(x_lev < d_tr)  # NaN compares False
