@@ -229,7 +229,7 @@ def visible_from(
     """True where the straight segment eye -> point stays above the terrain (the last
     ``2 * step_m`` before the point excepted: that is the point's own surface)."""
     seg_vec = points_w - eye_w
-    length = np.linalg.norm(seg_vec, axis=1)
+    length = np.sqrt(np.add.reduce(seg_vec * seg_vec, axis=1))  # linalg.norm's arithmetic
     out = np.zeros(points_w.shape[0], dtype=bool)
     idx = np.nonzero(np.isfinite(length))[0]
     if idx.size == 0:

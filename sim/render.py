@@ -143,7 +143,8 @@ class LaserRenderer:
         # brightness: range falloff and (approximately) Lambertian incidence, nominal = 1
         with np.errstate(divide="ignore", invalid="ignore"):
             gain = (self._d_ref / t) ** 2 * np.fmax(approach, 0.05) / self._cos_ref
-        gain = np.nan_to_num(np.fmin(gain, 3.0), nan=1.0)
+        gain = np.fmin(gain, 3.0)  # >= 0 or NaN: only NaN needs a value (nan_to_num is slow)
+        gain[np.isnan(gain)] = 1.0
         image, truth = self._draw(cols, rows, gain, seen & inside, points_b)
         return RenderedFrame(image, truth, points_b)
 
@@ -192,7 +193,8 @@ def _line_samples(
     """Integer columns with the line's row and brightness there: neighbouring hits that are close
     in space are joined by linear interpolation; a hit joined to neither neighbour is drawn in
     its own column."""
-    gap = np.linalg.norm(points_b[1:] - points_b[:-1], axis=1)
+    step = points_b[1:] - points_b[:-1]
+    gap = np.sqrt(np.add.reduce(step * step, axis=1))  # linalg.norm's arithmetic, less overhead
     joined = ok[:-1] & ok[1:] & (gap < _MAX_GAP_M)  # NaN gaps compare False
     linked = np.zeros(ok.shape, dtype=bool)
     linked[:-1] |= joined
