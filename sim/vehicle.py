@@ -204,10 +204,7 @@ class VehicleSim:
         slope = math.cos(s0.pitch_rad)
         turn = math.cos(s0.roll_rad) / slope
         v, w, x, y, yaw = s0.v_mps, s0.omega_rad_s, s0.x_m, s0.y_m, s0.yaw_rad
-        k = len(self.ahead_m)
-        out = np.empty((8, steps))
-        # planar poses of the steps, then those at ahead_m beyond the last: one resting solve
-        poses = np.empty((3, steps + k))
+        rows = []  # per step (t, x, y, yaw, v, omega, a, v*omega): Python floats, one array
         for i in range(steps):
             a = min(max((u_v - v) / lag, -a_lim), a_lim)
             alpha = min(max((u_w - w) / lag, -al_lim), al_lim)
@@ -218,18 +215,23 @@ class VehicleSim:
             y += vm * slope * math.sin(yaw_mid) * dt
             yaw += wm * turn * dt
             v, w = v1, w1
-            out[:, i] = (s0.t_s + (i + 1) * dt, x, y, yaw, v, w, a, v * w)
-            poses[:, i] = (x, y, yaw)
-        if k:
-            d = self._ahead_d
-            poses[0, steps:] = x + d * math.cos(yaw)
-            poses[1, steps:] = y + d * math.sin(yaw)
-            poses[2, steps:] = yaw
+            rows.append((s0.t_s + (i + 1) * dt, x, y, yaw, v, w, a, v * w))
+        out = np.array(rows).T  # (8, steps)
+        # the planar poses of the steps, then those at ahead_m beyond the last: one solve
+        ca, sa = math.cos(yaw), math.sin(yaw)
+        ahead_m = self.ahead_m
+        poses = np.array(
+            [
+                [*(r[1] for r in rows), *(x + d * ca for d in ahead_m)],
+                [*(r[2] for r in rows), *(y + d * sa for d in ahead_m)],
+                [*(r[3] for r in rows), *(yaw for _ in ahead_m)],
+            ]
+        )
         roll, pitch, z = self._rest(poses)
         ahead = tuple(zip(roll[steps:].tolist(), pitch[steps:].tolist(), strict=True))
         roll, pitch, z = roll[:steps], pitch[:steps], z[:steps]
-        bad = ~np.isfinite(z)
-        n = int(np.argmax(bad)) if bad.any() else steps
+        finite = np.isfinite(z)
+        n = steps if finite.all() else int(np.argmin(finite))
         self._off_map = n < steps
         traj = Trajectory(
             out[0, :n],
@@ -246,10 +248,24 @@ class VehicleSim:
             dt,
             self._off_map,
         )
-        if n > 0:
+        if n == steps:  # the last state from the floats at hand (what traj.state(n - 1) gives)
+            last = rows[-1]
+            self._state = VehicleState(
+                last[0],
+                last[1],
+                last[2],
+                last[3],
+                float(z[-1]),
+                float(roll[-1]),
+                float(pitch[-1]),
+                last[4],
+                last[5],
+                last[6],
+                last[7],
+            )
+            self._ahead = ahead
+        elif n > 0:
             self._state = traj.state(n - 1)
-            if not self._off_map:
-                self._ahead = ahead
         return traj
 
     def _rest(self, poses: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
