@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -125,9 +125,26 @@ class LaserRenderer:
         self._pool = np.clip(np.rint(pool), 0, 255).astype(np.uint8)
         half = max(2, math.ceil(3.5 * c.line_sigma_px))
         self._window = np.arange(-half + 1, half + 1)
+        self._geometry_pose: tuple[float, ...] | None = None
+        self._geometry_head: SensorHead | None = None
+        self._geometry: tuple[Any, ...] = ()
 
     def render(self, state: VehicleState) -> RenderedFrame:
         """The camera frame with the vehicle at ``state`` (its x, y, z, yaw, roll, pitch)."""
+        pose = (state.x_m, state.y_m, state.z_m, state.yaw_rad, state.roll_rad, state.pitch_rad)
+        if pose != self._geometry_pose or self.head is not self._geometry_head:
+            # recomputed unless the vehicle stands exactly still: then it sees the same line
+            self._geometry = self._line_geometry(state)
+            self._geometry_pose, self._geometry_head = pose, self.head
+        cols, rows, gain, ok, points_b = self._geometry
+        image, truth = self._draw(cols, rows, gain, ok, points_b)  # fresh noise every frame
+        return RenderedFrame(image, truth, points_b.copy())
+
+    def _line_geometry(
+        self, state: VehicleState
+    ) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.bool_], FloatArray]:
+        """Where the visible laser hits land in the image, and how bright (a function of the
+        pose alone): columns, rows, gain, drawable, the points in {B}."""
         c = self.conditions
         r_wb = rotation(state.roll_rad, state.pitch_rad, state.yaw_rad)
         origin_w = state.position_w
@@ -145,8 +162,7 @@ class LaserRenderer:
             gain = (self._d_ref / t) ** 2 * np.fmax(approach, 0.05) / self._cos_ref
         gain = np.fmin(gain, 3.0)  # >= 0 or NaN: only NaN needs a value (nan_to_num is slow)
         gain[np.isnan(gain)] = 1.0
-        image, truth = self._draw(cols, rows, gain, seen & inside, points_b)
-        return RenderedFrame(image, truth, points_b)
+        return cols, rows, gain, seen & inside, points_b
 
     def _draw(
         self,

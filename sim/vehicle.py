@@ -217,19 +217,31 @@ class VehicleSim:
             v, w = v1, w1
             rows.append((s0.t_s + (i + 1) * dt, x, y, yaw, v, w, a, v * w))
         out = np.array(rows).T  # (8, steps)
-        # the planar poses of the steps, then those at ahead_m beyond the last: one solve
-        ca, sa = math.cos(yaw), math.sin(yaw)
-        ahead_m = self.ahead_m
-        poses = np.array(
-            [
-                [*(r[1] for r in rows), *(x + d * ca for d in ahead_m)],
-                [*(r[2] for r in rows), *(y + d * sa for d in ahead_m)],
-                [*(r[3] for r in rows), *(yaw for _ in ahead_m)],
-            ]
-        )
-        roll, pitch, z = self._rest(poses)
-        ahead = tuple(zip(roll[steps:].tolist(), pitch[steps:].tolist(), strict=True))
-        roll, pitch, z = roll[:steps], pitch[:steps], z[:steps]
+        if (
+            x == s0.x_m
+            and y == s0.y_m
+            and yaw == s0.yaw_rad
+            and all(r[1] == x and r[2] == y and r[3] == yaw for r in rows)
+        ):
+            # standing still (exactly): the resting pose is the one already solved here
+            roll = np.full(steps, s0.roll_rad)
+            pitch = np.full(steps, s0.pitch_rad)
+            z = np.full(steps, s0.z_m)
+            ahead = self._ahead
+        else:
+            # the planar poses of the steps, then those at ahead_m beyond the last: one solve
+            ca, sa = math.cos(yaw), math.sin(yaw)
+            ahead_m = self.ahead_m
+            poses = np.array(
+                [
+                    [*(r[1] for r in rows), *(x + d * ca for d in ahead_m)],
+                    [*(r[2] for r in rows), *(y + d * sa for d in ahead_m)],
+                    [*(r[3] for r in rows), *(yaw for _ in ahead_m)],
+                ]
+            )
+            roll, pitch, z = self._rest(poses)
+            ahead = tuple(zip(roll[steps:].tolist(), pitch[steps:].tolist(), strict=True))
+            roll, pitch, z = roll[:steps], pitch[:steps], z[:steps]
         finite = np.isfinite(z)
         n = steps if finite.all() else int(np.argmin(finite))
         self._off_map = n < steps

@@ -122,3 +122,24 @@ def test_seeded_and_sized():
     with pytest.raises(ValueError, match="agree"):
         LaserRenderer(terrain, RenderConditions(width_px=640, height_px=480), default_sensor_head())
     assert isinstance(CameraIntrinsics().width_px, int)
+
+
+def test_standing_still_reuses_the_line_but_draws_fresh_noise():
+    """Frames at one pose share the line (rows, points) and differ in noise; the next pose is
+    rendered afresh (as a new renderer would), and a caller editing a frame's points does not
+    change the next frame."""
+    terrain = make_terrain((Rock(center_m=(1.1, 0.2), radius_m=0.2, height_m=0.1),))
+    cond = RenderConditions()
+    sim = VehicleSim(P, terrain)
+    r = LaserRenderer(terrain, cond, seed=5)
+    a = r.render(sim.state)
+    a.points_b[:] = 0.0
+    b = r.render(sim.state)
+    np.testing.assert_array_equal(a.truth_rows, b.truth_rows)
+    assert np.isfinite(b.points_b).any() and not (b.points_b == 0.0).all()
+    assert (a.image != b.image).any()  # the noise is drawn per frame
+    sim.advance(0.5, 0.0, 10)
+    moved = r.render(sim.state)
+    fresh = LaserRenderer(terrain, cond, seed=5).render(sim.state)
+    np.testing.assert_array_equal(moved.truth_rows, fresh.truth_rows)
+    np.testing.assert_array_equal(moved.points_b, fresh.points_b)

@@ -129,3 +129,17 @@ def test_pose_first_solve_is_bit_identical_to_the_pose_last_solve():
         for name in ("roll_rad", "pitch_rad", "z_m", "slope_x", "slope_y"):
             np.testing.assert_array_equal(getattr(got, name), getattr(ref, name), err_msg=name)
     assert solver.solve_few(np.zeros((0, 2, x.size))).roll_rad.shape == (0,)
+
+
+def test_standing_still_keeps_the_solved_resting_pose():
+    """A vehicle that does not move keeps exactly the resting pose solved at its place (the
+    solve is skipped), the look-ahead truth included."""
+    terrain = make_terrain((SideSlope(start_m=(-1.0, 0.0), length_m=6.0, slope_deg=10.0),))
+    sim = VehicleSim(P, terrain, x_m=1.0, ahead_m=(0.68,))
+    before = sim.state
+    traj = sim.advance(0.0, 0.0, 5)
+    fresh = VehicleSim(P, terrain, x_m=1.0, ahead_m=(0.68,))
+    assert (traj.roll_rad == fresh.state.roll_rad).all() and fresh.state.roll_rad > 0.1
+    assert (traj.pitch_rad == fresh.state.pitch_rad).all()
+    assert (traj.z_m == fresh.state.z_m).all()
+    assert sim.ahead == fresh.ahead and sim.state.t_s == pytest.approx(before.t_s + 0.05)
