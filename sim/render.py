@@ -14,6 +14,7 @@ triangulation against the truth.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -107,7 +108,6 @@ class LaserRenderer:
                 f"render: the camera model is {k.width_px}x{k.height_px} but width_px x height_px "
                 f"is {c.width_px}x{c.height_px}; make them agree"
             )
-        self._rng = np.random.default_rng([seed, 0x4E4D])
         self._origin_b, self._dirs_b = _fan_in_plane(self.head, laser_origin_b, c.fan_deg, c.rays)
         self._camera_b = self.head.extrinsics.t()
         # nominal range and incidence: flat ground under the level vehicle, centre ray
@@ -116,13 +116,7 @@ class LaserRenderer:
             -self._origin_b[2] / centre[2] if centre[2] < 0 else float(np.linalg.norm(centre))
         )
         self._cos_ref = max(-float(centre[2]), 0.05)
-        # A pool of noisy backgrounds, drawn once: a frame costs one copy of a random member
-        # instead of a fresh Gaussian field (frames repeat their noise only among the pool).
-        base = _background(c).astype(np.float64)
-        h, w = c.height_px, c.width_px
-        members = max(1, min(_POOL_FRAMES, _POOL_BYTES // (h * w))) if c.noise_std > 0 else 1
-        pool = base[None] + self._rng.standard_normal((members, h, w)) * c.noise_std
-        self._pool = np.clip(np.rint(pool), 0, 255).astype(np.uint8)
+        self._pool, self._rng = _noise_pool(c, seed)
         half = max(2, math.ceil(3.5 * c.line_sigma_px))
         self._window = np.arange(-half + 1, half + 1)
         self._geometry_pose: tuple[float, ...] | None = None
@@ -197,6 +191,37 @@ class LaserRenderer:
         view = img.reshape(-1)
         view[flat] = np.fmin(view.take(flat) + prof[inside], 255.0).astype(np.uint8)
         return img, truth
+
+
+_POOLS: dict[tuple[RenderConditions, int], tuple[NDArray[np.uint8], Mapping[str, Any]]] = {}
+_POOLS_KEPT = 4
+
+
+def _noise_pool(c: RenderConditions, seed: int) -> tuple[NDArray[np.uint8], np.random.Generator]:
+    """The pool of noisy backgrounds and the generator as it stands after drawing them.
+
+    A pool is drawn once: a frame costs one copy of a random member instead of a fresh
+    Gaussian field (frames repeat their noise only among the pool). The few latest pools are
+    kept with the generator's state after the draw, so the next renderer of the same
+    conditions and seed (another mode of a scenario in a batch) starts exactly where a fresh
+    draw would leave it, without the 20-40 ms of drawing."""
+    key = (c, seed)
+    kept = _POOLS.get(key)
+    if kept is None:
+        rng = np.random.default_rng([seed, 0x4E4D])
+        base = _background(c).astype(np.float64)
+        h, w = c.height_px, c.width_px
+        members = max(1, min(_POOL_FRAMES, _POOL_BYTES // (h * w))) if c.noise_std > 0 else 1
+        drawn = base[None] + rng.standard_normal((members, h, w)) * c.noise_std
+        pool = np.clip(np.rint(drawn), 0, 255).astype(np.uint8)
+        pool.setflags(write=False)  # shared by renderers: frames copy a member
+        kept = (pool, rng.bit_generator.state)
+        if len(_POOLS) >= _POOLS_KEPT:
+            del _POOLS[next(iter(_POOLS))]
+        _POOLS[key] = kept
+    rng = np.random.default_rng([seed, 0x4E4D])
+    rng.bit_generator.state = kept[1]
+    return kept[0], rng
 
 
 def _line_samples(
