@@ -212,14 +212,15 @@ class Link:
 
     def get_timer(self) -> float | None:
         """When handle_timer() must next run (same clock as ``now``), or None."""
-        times: list[float] = []
+        at = self._retry_at  # asked on every event by a runner: no lists
         cur = self._current
         if self._state is LinkState.ESTABLISHED and cur is not None:
-            times.append(self._last_valid_rx + self.config.lost_after_s)
-            times.append(cur.last_tx_at + self.config.heartbeat_interval_s)
-        if self._retry_at is not None:
-            times.append(self._retry_at)
-        return min(times) if times else None
+            lost = self._last_valid_rx + self.config.lost_after_s
+            beat = cur.last_tx_at + self.config.heartbeat_interval_s
+            first = lost if lost < beat else beat
+            if at is None or first < at:
+                at = first
+        return at
 
     def handle_timer(self, now: float) -> None:
         cur = self._current

@@ -96,8 +96,10 @@ class RcsCore:
             self._decide_and_send(now)  # answer a new terrain packet at once
 
     def get_timer(self) -> float | None:
-        timers = [t for t in (self.link.get_timer(), self._next_command) if t is not None]
-        return min(timers) if timers else None
+        t, n = self.link.get_timer(), self._next_command  # asked on every event: no lists
+        if t is None or n is None:
+            return n if t is None else t
+        return t if t < n else n
 
     def handle_timer(self, now: float) -> None:
         self.link.handle_timer(now)
