@@ -14,8 +14,9 @@ triangulation against the truth.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -107,7 +108,6 @@ class LaserRenderer:
                 f"render: the camera model is {k.width_px}x{k.height_px} but width_px x height_px "
                 f"is {c.width_px}x{c.height_px}; make them agree"
             )
-        self._rng = np.random.default_rng([seed, 0x4E4D])
         self._origin_b, self._dirs_b = _fan_in_plane(self.head, laser_origin_b, c.fan_deg, c.rays)
         self._camera_b = self.head.extrinsics.t()
         # nominal range and incidence: flat ground under the level vehicle, centre ray
@@ -116,18 +116,29 @@ class LaserRenderer:
             -self._origin_b[2] / centre[2] if centre[2] < 0 else float(np.linalg.norm(centre))
         )
         self._cos_ref = max(-float(centre[2]), 0.05)
-        # A pool of noisy backgrounds, drawn once: a frame costs one copy of a random member
-        # instead of a fresh Gaussian field (frames repeat their noise only among the pool).
-        base = _background(c).astype(np.float64)
-        h, w = c.height_px, c.width_px
-        members = max(1, min(_POOL_FRAMES, _POOL_BYTES // (h * w))) if c.noise_std > 0 else 1
-        pool = base[None] + self._rng.standard_normal((members, h, w)) * c.noise_std
-        self._pool = np.clip(np.rint(pool), 0, 255).astype(np.uint8)
+        self._pool, self._rng = _noise_pool(c, seed)
         half = max(2, math.ceil(3.5 * c.line_sigma_px))
         self._window = np.arange(-half + 1, half + 1)
+        self._geometry_pose: tuple[float, ...] | None = None
+        self._geometry_head: SensorHead | None = None
+        self._geometry: tuple[Any, ...] = ()
 
     def render(self, state: VehicleState) -> RenderedFrame:
         """The camera frame with the vehicle at ``state`` (its x, y, z, yaw, roll, pitch)."""
+        pose = (state.x_m, state.y_m, state.z_m, state.yaw_rad, state.roll_rad, state.pitch_rad)
+        if pose != self._geometry_pose or self.head is not self._geometry_head:
+            # recomputed unless the vehicle stands exactly still: then it sees the same line
+            self._geometry = self._line_geometry(state)
+            self._geometry_pose, self._geometry_head = pose, self.head
+        cols, rows, gain, ok, points_b = self._geometry
+        image, truth = self._draw(cols, rows, gain, ok, points_b)  # fresh noise every frame
+        return RenderedFrame(image, truth, points_b.copy())
+
+    def _line_geometry(
+        self, state: VehicleState
+    ) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.bool_], FloatArray]:
+        """Where the visible laser hits land in the image, and how bright (a function of the
+        pose alone): columns, rows, gain, drawable, the points in {B}."""
         c = self.conditions
         r_wb = rotation(state.roll_rad, state.pitch_rad, state.yaw_rad)
         origin_w = state.position_w
@@ -143,9 +154,9 @@ class LaserRenderer:
         # brightness: range falloff and (approximately) Lambertian incidence, nominal = 1
         with np.errstate(divide="ignore", invalid="ignore"):
             gain = (self._d_ref / t) ** 2 * np.fmax(approach, 0.05) / self._cos_ref
-        gain = np.nan_to_num(np.fmin(gain, 3.0), nan=1.0)
-        image, truth = self._draw(cols, rows, gain, seen & inside, points_b)
-        return RenderedFrame(image, truth, points_b)
+        gain = np.fmin(gain, 3.0)  # >= 0 or NaN: only NaN needs a value (nan_to_num is slow)
+        gain[np.isnan(gain)] = 1.0
+        return cols, rows, gain, seen & inside, points_b
 
     def _draw(
         self,
@@ -182,6 +193,37 @@ class LaserRenderer:
         return img, truth
 
 
+_POOLS: dict[tuple[RenderConditions, int], tuple[NDArray[np.uint8], Mapping[str, Any]]] = {}
+_POOLS_KEPT = 4
+
+
+def _noise_pool(c: RenderConditions, seed: int) -> tuple[NDArray[np.uint8], np.random.Generator]:
+    """The pool of noisy backgrounds and the generator as it stands after drawing them.
+
+    A pool is drawn once: a frame costs one copy of a random member instead of a fresh
+    Gaussian field (frames repeat their noise only among the pool). The few latest pools are
+    kept with the generator's state after the draw, so the next renderer of the same
+    conditions and seed (another mode of a scenario in a batch) starts exactly where a fresh
+    draw would leave it, without the 20-40 ms of drawing."""
+    key = (c, seed)
+    kept = _POOLS.get(key)
+    if kept is None:
+        rng = np.random.default_rng([seed, 0x4E4D])
+        base = _background(c).astype(np.float64)
+        h, w = c.height_px, c.width_px
+        members = max(1, min(_POOL_FRAMES, _POOL_BYTES // (h * w))) if c.noise_std > 0 else 1
+        drawn = base[None] + rng.standard_normal((members, h, w)) * c.noise_std
+        pool = np.clip(np.rint(drawn), 0, 255).astype(np.uint8)
+        pool.setflags(write=False)  # shared by renderers: frames copy a member
+        kept = (pool, rng.bit_generator.state)
+        if len(_POOLS) >= _POOLS_KEPT:
+            del _POOLS[next(iter(_POOLS))]
+        _POOLS[key] = kept
+    rng = np.random.default_rng([seed, 0x4E4D])
+    rng.bit_generator.state = kept[1]
+    return kept[0], rng
+
+
 def _line_samples(
     cols: FloatArray,
     rows: FloatArray,
@@ -192,7 +234,8 @@ def _line_samples(
     """Integer columns with the line's row and brightness there: neighbouring hits that are close
     in space are joined by linear interpolation; a hit joined to neither neighbour is drawn in
     its own column."""
-    gap = np.linalg.norm(points_b[1:] - points_b[:-1], axis=1)
+    step = points_b[1:] - points_b[:-1]
+    gap = np.sqrt(np.add.reduce(step * step, axis=1))  # linalg.norm's arithmetic, less overhead
     joined = ok[:-1] & ok[1:] & (gap < _MAX_GAP_M)  # NaN gaps compare False
     linked = np.zeros(ok.shape, dtype=bool)
     linked[:-1] |= joined

@@ -64,16 +64,27 @@ class RunResult:
 
 def configs(scenario: Scenario, opts: RunOptions) -> tuple[MasConfig, RcsConfig]:
     """The daemons' default configs with the scenario's vehicle and the run's cycle period."""
+    # Both compensators model the scenario's sensor: its gyro-stabilisation tau, and none at
+    # all for an ideal sensor (compensating an error that is not there would add one).
+    incl = scenario.inclinometer
     mas = MasConfig()
     mas = replace(
         mas,
         vehicle=scenario.vehicle,
         link=MasLinkConfig(cycle_period_s=opts.cycle_period_s),
         watchdog=replace(mas.watchdog, motor_period_s=opts.motor_period_s),
+        inclinometer=replace(
+            mas.inclinometer, compensate_acceleration=incl.accel_error, filter_tau_s=incl.tau_s
+        ),
     )
     rcs = RcsConfig()
     rcs = replace(
-        rcs, vehicle=scenario.vehicle, link=RcsLinkConfig(cycle_period_s=opts.cycle_period_s)
+        rcs,
+        vehicle=scenario.vehicle,
+        link=RcsLinkConfig(cycle_period_s=opts.cycle_period_s),
+        supervisor=replace(
+            rcs.supervisor, compensate_inclinometer=incl.accel_error, inclinometer_tau_s=incl.tau_s
+        ),
     )
     return mas, rcs
 
@@ -110,11 +121,13 @@ class _Clocked:
                     self.push(at, kind, d)
 
     def next_time(self) -> float:
-        times = [self.heap[0][0]] if self.heap else []
-        for t in (self.mas.link.get_timer(), self.rcs.get_timer()):
-            if t is not None:
-                times.append(t)
-        return min(times) if times else math.inf
+        t = self.heap[0][0] if self.heap else math.inf
+        t_mas, t_rcs = self.mas.link.get_timer(), self.rcs.get_timer()
+        if t_mas is not None and t_mas < t:
+            t = t_mas
+        if t_rcs is not None and t_rcs < t:
+            t = t_rcs
+        return t
 
 
 def run_scenario(scenario: Scenario, opts: RunOptions | None = None) -> RunResult:
@@ -143,6 +156,7 @@ def run_scenario(scenario: Scenario, opts: RunOptions | None = None) -> RunResul
     rec = _Recorder(scenario, opts, rcs)
     rcs.connect(0.0)
     interrupted = False
+    intent_t, intent = math.nan, Intent(0.0, 0.0, deadman=False)
     last_frame_t = 0.0
     last_imu_t = 0.0
     try:
@@ -150,7 +164,9 @@ def run_scenario(scenario: Scenario, opts: RunOptions | None = None) -> RunResul
             now = clk.next_time()
             if now >= t_end:
                 break
-            rcs.set_intent(_intent(world))
+            if world.now != intent_t:  # the script is a function of the world's clock
+                intent_t, intent = world.now, _intent(world)
+            rcs.set_intent(intent)
             if clk.heap and clk.heap[0][0] <= now:
                 _, kind, _, data = heapq.heappop(clk.heap)
                 if kind == _CYCLE:

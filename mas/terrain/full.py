@@ -24,10 +24,12 @@ from numpy.typing import NDArray
 
 from mas.terrain.config import TerrainConfig
 from mas.terrain.corridor import CorridorPoses, PoseEvaluator, arc_poses, path_distances
+from mas.terrain.creep import CreepPlanner, creep_reach_m
 from mas.terrain.grid import HeightGrid, IntArray
 from mas.terrain.health import SensorHealth
 from mas.terrain.mapping import (
     ANCHOR_MAX_JUMP_M,
+    BLIND_ZONE_PLANE_TOL_M,
     anchored_height,
     blind_zone_cells,
     bridge_points,
@@ -41,6 +43,9 @@ from vehicle.prediction import SampleFlag, TerrainPrediction, TerrainSample, Ter
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
+
+
+_TURNED_RAD = math.radians(10.0)  # turned in place this far: the blind zone is new ground
 
 
 @dataclass(frozen=True)
@@ -88,7 +93,13 @@ class FullTerrainModel:
         c = self.cfg
         self.grid = HeightGrid(c.cell_m, c.window_m)
         self._hw = vehicle.track_width_m / 2.0
-        self._poses = PoseEvaluator(vehicle.track_length_m, c.track_step_m, self._hw, c.cell_m)
+        self._poses = PoseEvaluator(
+            vehicle.track_length_m,
+            c.track_step_m,
+            self._hw,
+            c.cell_m,
+            cg_height_m=vehicle.cg_height_m,
+        )
         fx = np.linspace(
             -vehicle.track_length_m / 2,
             vehicle.track_length_m / 2,
@@ -101,6 +112,13 @@ class FullTerrainModel:
             )
         )  # (2, F): body (x, y) of the cells under both tracks
         check_fits(vehicle, c)
+        self._creep = CreepPlanner(
+            vehicle.track_length_m,
+            self._hw,
+            c.cell_m,
+            creep_reach_m(vehicle.track_length_m, c.max_ahead_m),
+        )
+        self._creep_h = 0.0  # poses to evaluate this far ahead for the creep (0: not creeping)
         reach = self.grid.reach_m
         self._r2 = reach * reach  # line points beyond the window are not kept
         # joined columns: about 0.7 cell apart for a 1.2 m wide line of this many points
@@ -127,6 +145,7 @@ class FullTerrainModel:
         self._line_far_h = 0.0  # horizontal reach of the sensed terrain ahead
         self._startup_filled = False
         self._standing = True
+        self._yaw_moving = 0.0  # heading when last driving: turning in place since unveils ground
         self.profile: CorridorProfile | None = None
         self.stats = FullStats()
 
@@ -178,6 +197,8 @@ class FullTerrainModel:
         r_wb = rotation(att[0], att[1], self.yaw_rad) if att is not None else None
 
         self._standing = abs(v_mps) < self.cfg.standing_speed_mps
+        if not self._standing:
+            self._yaw_moving = self.yaw_rad
         line = self._usable_line(points_b) if camera == SensorHealth.OK else None
         if r_wb is not None:
             if line is not None and self._should_fill_blind_zone(v_mps):
@@ -192,6 +213,12 @@ class FullTerrainModel:
 
         kappa = self._curvature(v_mps, omega_rad_s, path_curvature_per_m)
         going_back = (v_mps < -self.cfg.standing_speed_mps) if reverse is None else reverse
+        creeping = (
+            r_wb is not None
+            and camera == SensorHealth.OK
+            and not going_back
+            and self._plan_creep(r_wb, kappa, v_mps)
+        )
         poses = self._evaluate(kappa)
         pitch_now = att[1] if att is not None else 0.0
         na = poses.h_m.size - 1 - self._h_behind.size
@@ -220,6 +247,8 @@ class FullTerrainModel:
                 reach_behind_m=behind_d,
             )
         status = self._status(now, camera, inclinometer, att, ahead_d)
+        if creeping and status == TerrainStatus.OK:
+            status = TerrainStatus.UNKNOWN  # known only thanks to the creep: crawl
         return self._finish(TerrainPrediction(status, samples, ahead_d, sensed_d, behind_d))
 
     @property
@@ -294,9 +323,11 @@ class FullTerrainModel:
         foot_xy = r_wb[:2, :2] @ self._foot_b
         foot_idx = grid.index(foot_xy[0] + self.x_m, foot_xy[1] + self.y_m)
         self._anchor_height(r_wb, foot_idx)
-        if self._standing:
-            # it rests there, so never-sensed cells under the tracks (after turning in place)
-            # take its plane; while driving they are holes it passes over, left alone
+        if self._standing and (not self._startup_filled or self._turned_in_place()):
+            # it rests there, so never-sensed cells under the tracks (at start-up, after
+            # turning in place) take its plane. Otherwise they are holes the line jumped over:
+            # the tracks may span them in the air (on twisted ground a corner hangs 10 cm above
+            # the ground), so the plane is only an upper bound there and would prop poses up.
             grid.write_filled(foot_idx, r_wb[2, :2] @ self._foot_b + self.z_m)
         if line is None:
             return
@@ -305,7 +336,13 @@ class FullTerrainModel:
         world += np.array([self.x_m, self.y_m, self.z_m])
         meas = world[valid]
         bridged = bridge_points(
-            self._prev_line, self._prev_valid, world, valid, stride=self._stride, cfg=self.cfg
+            self._prev_line,
+            self._prev_valid,
+            world,
+            valid,
+            stride=self._stride,
+            cfg=self.cfg,
+            up=r_wb[:, 2],
         )
         self.stats.bridged_points += bridged.shape[0]
         nb = bridged.shape[0]
@@ -344,15 +381,53 @@ class FullTerrainModel:
         mode = self.cfg.blind_zone_fill
         if mode == "off":
             return False
-        if mode == "standing" and abs(v) < self.cfg.standing_speed_mps:
+        if not self._startup_filled:
             return True
-        return not self._startup_filled
+        # Standing after turning in place: the ground between the tracks and the line on the new
+        # heading was never in front of the laser. Standing after driving on, it was: what is
+        # still unknown there is a hole the line jumped over, not a blind zone.
+        return (
+            mode == "standing" and abs(v) < self.cfg.standing_speed_mps and self._turned_in_place()
+        )
+
+    def _turned_in_place(self) -> bool:
+        return abs(math.remainder(self.yaw_rad - self._yaw_moving, math.tau)) > _TURNED_RAD
 
     def _fill_blind_zone(self, line: tuple[FloatArray, BoolArray], r_wb: FloatArray) -> None:
         """Paper assumption 2: the unseen ground between the tracks and the line is as the
-        vehicle's own contact plane."""
-        xb, yb = blind_zone_cells(line[0], line[1], self.p.track_length_m, self.cfg.cell_m)
-        self._fill(r_wb, xb, yb)
+        vehicle's own contact plane.
+
+        At start-up that is the paper's assumption as written. Later (standing, after turning
+        in place) only where the line itself lies on that plane: a line that landed below it
+        jumped over a drop (a ditch, a crest, a step down), and what it jumped over is a hole,
+        never assumed flat."""
+        tol = BLIND_ZONE_PLANE_TOL_M if self._startup_filled else None
+        xb, yb = blind_zone_cells(
+            line[0], line[1], self.p.track_length_m, self.cfg.cell_m, plane_tol_m=tol
+        )
+        if xb.size:
+            self._fill(r_wb, xb, yb)
+
+    def _plan_creep(self, r_wb: FloatArray, kappa: float, v: float) -> bool:
+        """The creep (mas.terrain.creep): True when it fills this cycle."""
+        self._creep_h = 0.0
+        c = self.cfg
+        if not c.creep or abs(v) > c.creep_speed_mps:
+            return False
+        half = self.p.track_length_m / 2.0
+        f = self._creep.ground_end(self.grid, self.x_m, self.y_m, self.yaw_rad, kappa)
+        if f.kind in ("none", "blocked") or f.end_m - half >= c.creep_trigger_m:
+            return False
+        self._creep.span(self.grid, self.pose, kappa, f)
+        if f.kind == "span":
+            self._creep_h = f.end_m + half
+            return True
+        cg_end = f.end_m - c.creep_cg_margin_m
+        if cg_end <= 0.0:
+            return False
+        self._creep.fill(self.grid, self.pose, r_wb, kappa, cg_end + half)
+        self._creep_h = cg_end
+        return True
 
     def _curvature(self, v: float, w: float, commanded: float | None) -> float:
         limit = 1.0 / self._hw  # tighter than pivoting about one track is not a path
@@ -366,6 +441,7 @@ class FullTerrainModel:
 
     def _evaluate(self, kappa: float) -> CorridorPoses:
         reach = self._line_far_h - self.p.track_length_m / 2.0 + 2 * self.cfg.path_step_m
+        reach = max(reach, self._creep_h + self.cfg.path_step_m)
         na = int(np.searchsorted(self._h_ahead, max(reach, self.cfg.path_step_m), side="right"))
         h = np.concatenate(([0.0], self._h_ahead[:na], self._h_behind))
         x, y, yaw = arc_poses(self.x_m, self.y_m, self.yaw_rad, kappa, h)
@@ -411,15 +487,29 @@ class FullTerrainModel:
         return TerrainStatus.OK
 
 
+_MAX_POSE_GAP = 3  # unknown poses in a row between known ones that do not end the known reach
+
+
 def _reach(dist: FloatArray, known: BoolArray) -> tuple[float, float]:
     """(contiguously known distance from the vehicle, farthest known distance) along one side,
-    whose poses are in order of increasing distance."""
+    whose poses are in order of increasing distance.
+
+    Up to _MAX_POSE_GAP unknown poses between known ones (15 cm of travel) do not break the
+    reach: they are the poses whose front or rear sample lands in a hole the laser skipped,
+    while the poses either side, whose tracks span it, are known. The vehicle's own pose (where
+    it stands) counts as the known pose before the first."""
     k = known.tolist()
     if not k:
         return 0.0, 0.0
     d = dist.tolist()
     far = max((di for di, ki in zip(d, k, strict=True) if ki), default=0.0)
-    if all(k):
-        return d[-1], far
-    first = k.index(False)
-    return (d[first - 1] if first > 0 else 0.0), far
+    last = -1  # index of the last pose of the contiguous reach (-1: where the vehicle stands)
+    gap = 0
+    for i, ki in enumerate(k):
+        if ki:
+            last, gap = i, 0
+        else:
+            gap += 1
+            if gap > _MAX_POSE_GAP:
+                break
+    return (d[last] if last >= 0 else 0.0), far
