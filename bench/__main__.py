@@ -30,11 +30,8 @@ QUICK_OUT = Path(__file__).resolve().parents[1] / "out" / "bench-quick.json"
 
 
 def _merge(into: dict[str, Any], new: dict[str, Any]) -> None:
-    for k, v in new.items():
-        if isinstance(v, dict) and isinstance(into.get(k), dict) and k != "safety":
-            _merge(into[k], v)
-        else:
-            into[k] = v
+    # a section returns every key it owns, whole: no stale sub-key of an older run survives
+    into.update(new)
 
 
 def _sections(only: list[str] | None) -> list[str]:

@@ -197,8 +197,17 @@ def sim_speed(cfg: Config) -> tuple[Figures, Notes]:
     if ss is not None:
         res: dict[str, Any] = ss.run(quick=cfg.quick)
         if isinstance(res.get("sim_speed_x"), (int, float)):
+            per = res.get("scenarios")
+            each = (
+                ", ".join(f"{n} {v.get('speed_x')}x" for n, v in per.items() if isinstance(v, dict))
+                if isinstance(per, dict)
+                else ""
+            )
+            cpu = res.get("sim_speed_cpu_x")
+            note = "bench.sim_speed" + (f": {each}" if each else "")
+            note += f"; CPU-time speed {cpu}x" if cpu is not None else ""
             return {"sim_speed_x": res["sim_speed_x"], "sim_speed": res}, {
-                "sim_speed_x": f"bench.sim_speed; {_load_note()}"
+                "sim_speed_x": f"{note}; {_load_note()}"
             }
     from sim.runner import RunOptions, run_scenario
     from sim.scenario import load_scenario
