@@ -8,19 +8,14 @@ was measured). ``Config`` holds the sizes; ``Config.quick_config()`` is the smok
 
 from __future__ import annotations
 
-import importlib
 import statistics
-import time
-from dataclasses import dataclass, replace
-from pathlib import Path
+from dataclasses import dataclass
 from typing import Any
 
 from bench.results import load_avg
 
 Figures = dict[str, Any]
 Notes = dict[str, str]
-
-SCENARIOS = Path(__file__).resolve().parents[1] / "sim" / "scenarios"
 
 
 @dataclass(frozen=True)
@@ -33,8 +28,6 @@ class Config:
     loopback_cycles: int = 2200  # at T_s = 20 ms, per repeat
     loopback_repeats: int = 3
     loopback_rt_repeats: int = 1  # one more session at SCHED_FIFO: the load's share of the tail
-    sim_speed_repeats: int = 3
-    sim_speed_duration_s: float | None = None  # None: the whole scenario
     hazardous: int = 100
     benign: int = 20
     safety_max_duration_s: float | None = None
@@ -52,8 +45,6 @@ class Config:
             loopback_cycles=150,
             loopback_repeats=1,
             loopback_rt_repeats=0,
-            sim_speed_repeats=1,
-            sim_speed_duration_s=2.0,
             hazardous=2,
             benign=1,
             safety_max_duration_s=2.0,
@@ -179,58 +170,23 @@ def loopback(cfg: Config) -> tuple[Figures, Notes]:
     return figs, notes
 
 
-def _sim_speed_module() -> Any:
-    """``bench.sim_speed`` (the speed engineer's) when this build has it, else None. Imported
-    by name, lazily: a build without it still type-checks and runs."""
-    try:
-        return importlib.import_module("bench.sim_speed")
-    except ModuleNotFoundError as e:
-        if e.name != "bench.sim_speed":
-            raise  # the module is there but broken: say so, do not measure something else
-        return None
-
-
 def sim_speed(cfg: Config) -> tuple[Figures, Notes]:
-    """Simulated seconds per wall second, virtual time, rendering and vision on: the tuning
-    engineer's bench/sim_speed.py when it is in this build, else run_scenario on path2."""
-    ss = _sim_speed_module()
-    if ss is not None:
-        res: dict[str, Any] = ss.run(quick=cfg.quick)
-        if isinstance(res.get("sim_speed_x"), (int, float)):
-            per = res.get("scenarios")
-            each = (
-                ", ".join(f"{n} {v.get('speed_x')}x" for n, v in per.items() if isinstance(v, dict))
-                if isinstance(per, dict)
-                else ""
-            )
-            cpu = res.get("sim_speed_cpu_x")
-            note = "bench.sim_speed" + (f": {each}" if each else "")
-            note += f"; CPU-time speed {cpu}x" if cpu is not None else ""
-            return {"sim_speed_x": res["sim_speed_x"], "sim_speed": res}, {
-                "sim_speed_x": f"{note}; {_load_note()}"
-            }
-    from sim.runner import RunOptions, run_scenario
-    from sim.scenario import load_scenario
+    """Simulated seconds per wall second, virtual time, rendering and vision on
+    (bench.sim_speed: path2 and benign-hills, full mode)."""
+    from bench import sim_speed as ss
 
-    sc = load_scenario(SCENARIOS / "path2.toml")
-    if cfg.sim_speed_duration_s is not None:
-        sc = replace(sc, duration_s=cfg.sim_speed_duration_s)
-    speeds = []
-    for _ in range(cfg.sim_speed_repeats):
-        t0 = time.perf_counter()
-        rep = run_scenario(sc, RunOptions(supervisor="full", render=True)).report
-        speeds.append(rep["duration_s"] / (time.perf_counter() - t0))
-    x = round(statistics.median(speeds), 2)
-    return {
-        "sim_speed_x": x,
-        "sim_speed": {
-            "scenario": "path2",
-            "supervisor": "full",
-            "render": True,
-            "repeats": [round(s, 2) for s in speeds],
-        },
-    }, {
-        "sim_speed_x": f"path2 full, {len(speeds)} runs {min(speeds):.1f}-{max(speeds):.1f}; {_load_note()}"
+    res: dict[str, Any] = ss.run(quick=cfg.quick)
+    per = res.get("scenarios")
+    each = (
+        ", ".join(f"{n} {v.get('speed_x')}x" for n, v in per.items() if isinstance(v, dict))
+        if isinstance(per, dict)
+        else ""
+    )
+    cpu = res.get("sim_speed_cpu_x")
+    note = "bench.sim_speed" + (f": {each}" if each else "")
+    note += f"; CPU-time speed {cpu}x" if cpu is not None else ""
+    return {"sim_speed_x": res["sim_speed_x"], "sim_speed": res}, {
+        "sim_speed_x": f"{note}; {_load_note()}"
     }
 
 

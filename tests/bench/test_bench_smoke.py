@@ -8,7 +8,6 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -93,13 +92,3 @@ def test_sim_speed_uses_the_speed_module_when_present(monkeypatch: pytest.Monkey
     figs, notes = suite.sim_speed(suite.Config.quick_config())
     assert figs["sim_speed_x"] == 42.0 and figs["sim_speed"]["scenario"] == "fake"
     assert asked == [True] and "bench.sim_speed" in notes["sim_speed_x"]
-
-
-def test_sim_speed_falls_back_without_the_speed_module() -> None:
-    """Without ``bench.sim_speed`` the section finds no module and measures path2 itself."""
-    from bench import suite
-
-    if suite._sim_speed_module() is not None:
-        pytest.skip("this build has bench.sim_speed")
-    figs, _ = suite.sim_speed(replace(suite.Config.quick_config(), sim_speed_duration_s=0.5))
-    assert figs["sim_speed"]["scenario"] == "path2" and figs["sim_speed_x"] > 0
