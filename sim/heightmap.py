@@ -14,6 +14,8 @@ from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
 
+_GATHER_ROWS = 1024  # points from which sample gathers (cells, 4) rows (measured crossover)
+
 
 @dataclass(frozen=True)
 class Heightmap:
@@ -52,15 +54,35 @@ class Heightmap:
         # one; the last row and column hold a constant patch so the clamped edge has one too.
         cx = np.fmax(np.fmin(fx, nx - 1), 0.0)
         cy = np.fmax(np.fmin(fy, ny - 1), 0.0)
-        inside = (cx == fx) & (cy == fy)
         ix = cx.astype(np.intp)
         iy = cy.astype(np.intp)
         tx = cx - ix
         ty = cy - iy
-        i = iy * nx + ix
-        h00, dx, dy, dxy = self._patches  # flat takes: far cheaper than 2-D fancy indexing
-        z = h00.take(i) + tx * (dx.take(i) + dxy.take(i) * ty) + dy.take(i) * ty
-        out: FloatArray = np.where(inside, z, np.nan)
+        i = iy * nx
+        i += ix
+        # the same arithmetic as h00 + tx * (dx + dxy * ty) + dy * ty, in place (the sums and
+        # products commute exactly, so the result is bit-identical)
+        if i.size >= _GATHER_ROWS:  # many points: one gather of each cell's four coefficients
+            q = self._patch_rows.take(i, axis=0)
+            z = q[..., 3] * ty
+            z += q[..., 1]
+            z *= tx
+            z += q[..., 0]
+            slope_y = q[..., 2] * ty
+        else:  # a few points: four flat takes cost less than the 2-D gather
+            h00, dx, dy, dxy = self._patches
+            z = dxy.take(i)
+            z *= ty
+            z += dx.take(i)
+            z *= tx
+            z += h00.take(i)
+            slope_y = dy.take(i)
+            slope_y *= ty
+        z += slope_y
+        inside = (cx == fx) & (cy == fy)
+        if not inside.all():
+            z = np.where(inside, z, np.nan)
+        out: FloatArray = np.asarray(z)  # a 0-d array for scalar input, as before
         return out
 
     @cached_property
@@ -76,6 +98,11 @@ class Heightmap:
             np.ascontiguousarray(h10 - h00).ravel(),
             np.ascontiguousarray(h11 - h01 - h10 + h00).ravel(),
         )
+
+    @cached_property
+    def _patch_rows(self) -> FloatArray:
+        """:attr:`_patches` as one (cells, 4) array: a gather reads each cell's row at once."""
+        return np.ascontiguousarray(np.stack(self._patches, axis=-1))
 
     def grid(self) -> tuple[FloatArray, FloatArray]:
         """World x and y coordinates of every cell centre, each (ny, nx)."""

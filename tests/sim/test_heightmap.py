@@ -40,3 +40,43 @@ def test_bad_maps_rejected():
         Heightmap(np.full((3, 3), np.nan), 0.1, (0, 0))
     with pytest.raises(ValueError):
         Heightmap(np.zeros((3, 3)), 0.0, (0, 0))
+
+
+def _reference_sample(hm: Heightmap, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """The sampler as first written (four flat takes, then np.where): the bit-exact reference."""
+    ny, nx = hm.heights_m.shape
+    inv = 1.0 / hm.resolution_m
+    fx = np.asarray(x, dtype=np.float64) * inv - hm.origin_m[0] * inv
+    fy = np.asarray(y, dtype=np.float64) * inv - hm.origin_m[1] * inv
+    cx = np.fmax(np.fmin(fx, nx - 1), 0.0)
+    cy = np.fmax(np.fmin(fy, ny - 1), 0.0)
+    inside = (cx == fx) & (cy == fy)
+    ix, iy = cx.astype(np.intp), cy.astype(np.intp)
+    tx, ty = cx - ix, cy - iy
+    i = iy * nx + ix
+    h00, dx, dy, dxy = hm._patches
+    z = h00.take(i) + tx * (dx.take(i) + dxy.take(i) * ty) + dy.take(i) * ty
+    return np.where(inside, z, np.nan)
+
+
+@pytest.mark.parametrize("shape", [(3, 2, 36), (7,), (161, 40), (3000,)])
+def test_sample_bit_identical_to_reference(shape: tuple[int, ...]) -> None:
+    """Both gather paths (few points, many points) give the reference's bits, NaN off the map."""
+    rng = np.random.default_rng(7)
+    hm = Heightmap(rng.normal(0.0, 0.3, (60, 80)), 0.05, (-1.0, 0.5))
+    x_min, x_max, y_min, y_max = hm.extent_m
+    for margin in (0.0, 0.2):  # all on the map, then some off it
+        x = rng.uniform(x_min - margin, x_max + margin, shape)
+        y = rng.uniform(y_min - margin, y_max + margin, shape)
+        got, want = hm.sample(x, y), _reference_sample(hm, x, y)
+        assert got.shape == want.shape
+        assert np.array_equal(got, want, equal_nan=True)
+        assert got.tobytes() == want.tobytes()
+
+
+def test_scalar_sample_is_a_zero_d_array():
+    """A scalar point samples to a 0-d array, on the map and off it."""
+    hm = Heightmap(np.arange(12.0).reshape(3, 4), 0.5, (0.0, 0.0))
+    on, off = hm.sample(0.25, 0.25), hm.sample(-1.0, 0.0)
+    assert isinstance(on, np.ndarray) and on.ndim == 0 and float(on) == 2.5  # mean of 0, 1, 4, 5
+    assert isinstance(off, np.ndarray) and off.ndim == 0 and np.isnan(off)
