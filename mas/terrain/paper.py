@@ -38,6 +38,10 @@ from vehicle.prediction import SampleFlag, TerrainPrediction, TerrainSample, Ter
 
 FloatArray = NDArray[np.float64]
 
+# columns of PaperTerrainModel._cols
+_T, _RIGHT, _LEFT, _V, _PITCH, _Z_FRONT = 0, slice(1, 4), slice(4, 7), 7, 8, 9
+_NCOLS = 10
+
 
 @dataclass(frozen=True)
 class _Entry:
@@ -84,6 +88,9 @@ class PaperTerrainModel:
         # per cycle: the displacement sums and pitches by dk, shared by both tracks and eq 13
         # (rebuilt when the history changes; the eq 14 z_front written back does not enter them)
         self._by_dk: tuple[FloatArray, FloatArray, FloatArray] | None = None
+        # the history's numbers as columns too (row j = self._hist[j]), so a cycle's arrays are
+        # slices rather than arrays built from thousands of entries
+        self._cols = np.zeros((max_history + 1, _NCOLS))
 
     def update(  # noqa: PLR0917 (the per-cycle contract: one positional per input)
         self,
@@ -118,6 +125,7 @@ class PaperTerrainModel:
         z_front = 0.5 * (pred_l[2] + pred_r[2])  # eq 14
         last = self._hist[-1]
         self._hist[-1] = _Entry(last.t, last.right, last.left, last.v, last.pitch, z_front)
+        self._cols[len(self._hist) - 1, _Z_FRONT] = z_front
         dpitch = self._pitch(z_front)  # eq 13, 15
         roll = roll_rad + droll  # eq 12
         pitch = pitch_rad + dpitch  # eq 16
@@ -140,13 +148,24 @@ class PaperTerrainModel:
             math.nan,
         )
         self._by_dk = None
-        h = self._hist
+        h, cols = self._hist, self._cols
         if h and h[-1].v == 0.0 and now >= h[-1].t:
             h[-1] = entry  # no displacement since: the newer entry is at the same place
         else:
             h.append(entry)
+        row = cols[len(h) - 1]
+        row[_T], row[_V], row[_PITCH], row[_Z_FRONT] = now, v, pitch, math.nan
+        row[_RIGHT], row[_LEFT] = entry.right, entry.left
         if len(h) > self._max_history:
-            del h[: len(h) - self._max_history]
+            drop = len(h) - self._max_history
+            del h[:drop]
+            cols[: len(h)] = cols[drop : drop + len(h)].copy()
+
+    def _col(self, j: int | slice) -> FloatArray:
+        """Column(s) ``j`` of the history as a fresh contiguous array (the layout the arrays
+        built from the entries had, so numpy takes the same code paths: bit-identical)."""
+        out: FloatArray = self._cols[: len(self._hist), j].copy()
+        return out
 
     def _displacements(self) -> tuple[FloatArray, FloatArray]:
         """For dk = 0..n-1: sum_{n=1..dk} v(k-n) T cos(pitch(k-n)), and the same with sin."""
@@ -157,15 +176,12 @@ class PaperTerrainModel:
         """(cos sums, sin sums, pitch) by dk, computed once per history change."""
         if self._by_dk is None:
             cx, sz = self._sums()
-            pitch = np.array([e.pitch for e in self._hist])[::-1]
+            pitch = self._col(_PITCH)[::-1]
             self._by_dk = (cx, sz, pitch)
         return self._by_dk
 
     def _sums(self) -> tuple[FloatArray, FloatArray]:
-        h = self._hist
-        t = np.array([e.t for e in h])
-        v = np.array([e.v for e in h])
-        p = np.array([e.pitch for e in h])
+        t, v, p = self._col(_T), self._col(_V), self._col(_PITCH)
         step = np.diff(t) * v[:-1]  # v(j) * (t(j+1) - t(j)): the travel from j to j+1
         cx = np.concatenate(([0.0], np.cumsum((step * np.cos(p[:-1]))[::-1])))
         sz = np.concatenate(([0.0], np.cumsum((step * np.sin(p[:-1]))[::-1])))
@@ -173,8 +189,7 @@ class PaperTerrainModel:
 
     def _contact(self, side: int) -> FloatArray:
         """P'_b at D_tr for the right (0) or left (1) track: eq 10/11 and step 3."""
-        h = self._hist
-        pts = np.array([e.left if side else e.right for e in h])[::-1]  # index dk
+        pts = self._col(_LEFT if side else _RIGHT)[::-1]  # index dk
         disp, _, pitch = self._history_by_dk()
         x_lev = pts[:, 0] * np.cos(pitch) - disp
         d_tr = self.p.d_tr_m
@@ -195,7 +210,7 @@ class PaperTerrainModel:
         if not math.isfinite(z_front_now):
             return math.nan
         h = self._hist
-        zf = np.array([e.z_front for e in h])[::-1]
+        zf = self._col(_Z_FRONT)[::-1]
         cx, sz = self._displacements()
         dz = z_front_now - (zf + sz)  # z'_bF(k) - z'_bF(k - dk3)
         length = np.hypot(cx, dz)

@@ -111,3 +111,32 @@ def test_standing_still_keeps_history_bounded():
     for k in range(500):
         m.update(k * 0.1, line(1.05, np.zeros_like), 0.0, 0.0, 0.0, 0.0)
     assert len(m._hist) == 1
+
+
+def test_trimmed_history_predicts_like_the_recent_entries():
+    """A history trimmed to max_history predicts exactly (bit for bit) what a model fed only
+    those recent cycles predicts: the kept columns follow the entries through trims, stops and
+    the eq 14 write-back."""
+    rng = np.random.default_rng(3)
+    lines = [
+        np.stack([np.full(Y.size, 1.05), Y, 0.02 * np.sin(3 * Y + 0.2 * k)], axis=1)
+        for k in range(160)
+    ]
+    speeds = [0.0 if 40 <= k < 46 else 0.3 + 0.1 * rng.random() for k in range(160)]
+    pitches = rng.normal(0.0, 0.02, 160).tolist()
+    keep = 60
+    trimmed = PaperTerrainModel(P, max_history=keep)
+    got = [
+        trimmed.update(k * 0.1, pts, speeds[k], 0.0, 0.0, pitches[k]) for k, pts in enumerate(lines)
+    ]
+    assert len(trimmed._hist) == keep
+    fresh = PaperTerrainModel(P)
+    start = 160 - keep
+    want = [
+        fresh.update(k * 0.1, lines[k], speeds[k], 0.0, 0.0, pitches[k]) for k in range(start, 160)
+    ]
+    assert got[-1].status == TerrainStatus.OK
+    assert got[-1] == want[-1]
+    rows = trimmed._cols[:keep]
+    assert rows[:, 0].tolist() == [e.t for e in trimmed._hist]
+    assert rows[:, 9].tolist() == pytest.approx([e.z_front for e in trimmed._hist], nan_ok=True)
