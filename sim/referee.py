@@ -9,10 +9,13 @@ rigid-body dynamics referee can replace it later behind the same interface (docs
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from sim.vehicle import Trajectory
-from vehicle import Margins, VehicleParams, margins
+from vehicle import Margins, VehicleParams
+from vehicle.params import G
+from vehicle.stability import TURNOVER_KINDS
 
 KINDS = ("pitch_backward", "pitch_forward", "roll_right", "roll_left")
 
@@ -47,24 +50,35 @@ class Referee:
     def judge(self, traj: Trajectory) -> Judgement:
         """Margins at every step of ``traj``, up to and including the first tip onset."""
         p = self.params
-        worst = [float("inf")] * 4
+        # vehicle.margins' arithmetic inlined (the same expressions, in the same order: the
+        # same bits; a test checks): it runs at every step of every run
+        lp = p.track_length_m / (2.0 * p.cg_height_m)
+        lr = (p.track_width_m / 2.0) / p.cg_height_m
+        g = G
+        cos, sin = math.cos, math.sin
+        worst = [math.inf] * 4
         tip_index: int | None = None
         tip_kind: str | None = None
-        for i in range(len(traj)):
-            m = margins(
-                p,
-                float(traj.roll_rad[i]),
-                float(traj.pitch_rad[i]),
-                float(traj.a_mps2[i]),
-                float(traj.vw_mps2[i]),
-            )
-            values = (m.pitch_backward, m.pitch_forward, m.roll_right, m.roll_left)
+        rows = zip(
+            traj.roll_rad.tolist(),
+            traj.pitch_rad.tolist(),
+            traj.a_mps2.tolist(),
+            traj.vw_mps2.tolist(),
+            strict=True,
+        )
+        for i, (roll, pitch, a, vw) in enumerate(rows):
+            cp = cos(pitch)
+            kx, ky, kz = -sin(pitch), sin(roll) * cp, cos(roll) * cp
+            a_lb, a_ub = -g * (lp * kz + kx), g * (lp * kz - kx)
+            vw_lb, vw_ub = -g * (ky + lr * kz), -g * (ky - lr * kz)
+            values = ((a_ub - a) / g, (a - a_lb) / g, (vw_ub - vw) / g, (vw - vw_lb) / g)
             worst = [min(w, v) for w, v in zip(worst, values, strict=True)]
-            if m.minimum < self.min_margin:
-                self.min_margin = m.minimum
+            minimum = min(values)
+            if minimum < self.min_margin:
+                self.min_margin = minimum
                 self.min_margin_t_s = float(traj.t_s[i])
-            if m.minimum < 0:
-                tip_index, tip_kind = i, m.worst_kind
+            if minimum < 0:
+                tip_index, tip_kind = i, TURNOVER_KINDS[values.index(minimum)]
                 if self.turnover_kind is None:
                     self.turnover_kind = tip_kind
                     self.turnover_t_s = float(traj.t_s[i])

@@ -2,11 +2,12 @@
 
 import math
 
+import numpy as np
 import pytest
 
 from sim.referee import Referee
 from sim.terrain_features import Ramp, SideSlope
-from sim.vehicle import MotorModel, VehicleSim
+from sim.vehicle import MotorModel, Trajectory, VehicleSim
 from tests.sim.conftest import make_terrain
 from vehicle import G, VehicleParams, margins
 
@@ -74,3 +75,36 @@ def test_margins_are_the_shared_model():
     )
     assert j.worst.roll_right == pytest.approx(expect)
     assert j.worst.pitch_backward == pytest.approx((G * 0.5 - P.a_c_mps2) / G)
+
+
+def test_judge_matches_vehicle_margins_bit_for_bit():
+    """Over random trajectories the referee's worst margins, minimum, its time and the tip step
+    and kind are exactly those of vehicle.margins evaluated step by step."""
+    rng = np.random.default_rng(11)
+    for trial in range(40):
+        n = 12
+        roll = rng.normal(0.0, 0.25, n)
+        pitch = rng.normal(0.0, 0.25, n)
+        a = rng.normal(0.0, 2.0, n)
+        vw = rng.normal(0.0, 1.5, n)
+        t = 0.01 * np.arange(1, n + 1, dtype=np.float64)
+        zero = np.zeros(n)
+        traj = Trajectory(t, zero, zero, zero, zero, roll, pitch, zero, zero, a, vw, 0.01, False)
+        ref = Referee(P)
+        got = ref.judge(traj)
+        worst = [math.inf] * 4
+        best, best_t, tip, kind = math.inf, None, None, None
+        for i in range(n):
+            m = margins(P, float(roll[i]), float(pitch[i]), float(a[i]), float(vw[i]))
+            vals = (m.pitch_backward, m.pitch_forward, m.roll_right, m.roll_left)
+            worst = [min(w, v) for w, v in zip(worst, vals, strict=True)]
+            if m.minimum < best:
+                best, best_t = m.minimum, float(t[i])
+            if m.minimum < 0:
+                tip, kind = i, m.worst_kind
+                break
+        w = got.worst
+        assert [w.pitch_backward, w.pitch_forward, w.roll_right, w.roll_left] == worst, trial
+        assert (ref.min_margin, ref.min_margin_t_s) == (best, best_t)
+        assert (got.tip_index, got.tip_kind) == (tip, kind)
+        assert ref.turnover_kind == kind
