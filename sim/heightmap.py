@@ -54,14 +54,54 @@ class Heightmap:
         # one; the last row and column hold a constant patch so the clamped edge has one too.
         cx = np.fmax(np.fmin(fx, nx - 1), 0.0)
         cy = np.fmax(np.fmin(fy, ny - 1), 0.0)
+        inside = (cx == fx) & (cy == fy)
         ix = cx.astype(np.intp)
         iy = cy.astype(np.intp)
         tx = cx - ix
         ty = cy - iy
         i = iy * nx
         i += ix
-        # the same arithmetic as h00 + tx * (dx + dxy * ty) + dy * ty, in place (the sums and
-        # products commute exactly, so the result is bit-identical)
+        z = self._bilinear(i, tx, ty)
+        if not inside.all():
+            z = np.where(inside, z, np.nan)
+        out: FloatArray = np.asarray(z)  # a 0-d array for scalar input, as before
+        return out
+
+    def sample_xy(self, xy_m: FloatArray) -> FloatArray:
+        """:meth:`sample` for points given as one array (2, ...): [0] x, [1] y; the same
+        arithmetic on both coordinates at once (the same bits), fewer numpy calls for a few
+        points (the simulator's track samples)."""
+        xy = np.asarray(xy_m, dtype=np.float64)
+        if xy.ndim < 2 or xy.shape[0] != 2:
+            raise ValueError("sample_xy: expected an array of shape (2, ...)")
+        origin, upper = self._origin_scaled(xy.ndim)
+        f = xy * (1.0 / self.resolution_m) - origin
+        c = np.fmax(np.fmin(f, upper), 0.0)
+        same = c == f
+        ii = c.astype(np.intp)
+        t = c - ii
+        i = ii[1] * self.heights_m.shape[1]
+        i += ii[0]
+        z = self._bilinear(i, t[0], t[1])
+        if not same.all():
+            z = np.where(same[0] & same[1], z, np.nan)
+        return z
+
+    def _origin_scaled(self, ndim: int) -> tuple[FloatArray, FloatArray]:
+        """(origin / resolution, (nx - 1, ny - 1)) as (2, 1, ...) columns for ``ndim`` axes."""
+        got = self._columns.get(ndim)
+        if got is None:
+            ny, nx = self.heights_m.shape
+            inv = 1.0 / self.resolution_m
+            shape = (2,) + (1,) * (ndim - 1)
+            origin = np.array([self.origin_m[0] * inv, self.origin_m[1] * inv]).reshape(shape)
+            upper = np.array([nx - 1, ny - 1], dtype=np.float64).reshape(shape)
+            got = self._columns[ndim] = (origin, upper)
+        return got
+
+    def _bilinear(self, i: NDArray[np.intp], tx: FloatArray, ty: FloatArray) -> FloatArray:
+        """h00 + tx * (dx + dxy * ty) + dy * ty of cells ``i``, in place (the sums and products
+        commute exactly, so this is bit-identical to that expression)."""
         if i.size >= _GATHER_ROWS:  # many points: one gather of each cell's four coefficients
             q = self._patch_rows.take(i, axis=0)
             z = q[..., 3] * ty
@@ -79,10 +119,7 @@ class Heightmap:
             slope_y = dy.take(i)
             slope_y *= ty
         z += slope_y
-        inside = (cx == fx) & (cy == fy)
-        if not inside.all():
-            z = np.where(inside, z, np.nan)
-        out: FloatArray = np.asarray(z)  # a 0-d array for scalar input, as before
+        out: FloatArray = z
         return out
 
     @cached_property
@@ -98,6 +135,10 @@ class Heightmap:
             np.ascontiguousarray(h10 - h00).ravel(),
             np.ascontiguousarray(h11 - h01 - h10 + h00).ravel(),
         )
+
+    @cached_property
+    def _columns(self) -> dict[int, tuple[FloatArray, FloatArray]]:
+        return {}
 
     @cached_property
     def _patch_rows(self) -> FloatArray:

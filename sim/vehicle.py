@@ -145,8 +145,9 @@ class VehicleSim:
         self._a_lim = self.motor.accel_limit_mps2 or params.a_c_mps2
         self._alpha_lim = math.radians(self.motor.alpha_limit_dps2)
         self._ahead_d = np.asarray(self.ahead_m, dtype=np.float64)
-        self._off_row = self._offsets[None, None, :]
-        self._lat_col = self._lat[None, :, None]
+        self._off_row = self._offsets[None, None, None, :]
+        # (-lat, +lat): x takes - lat * sin(yaw) as + (-lat) * sin(yaw), the same bits
+        self._lat_pm = np.stack((-self._lat, self._lat))[:, None, :, None]
         d = self._ahead_d
         roll, pitch, z = self._rest(
             np.array(
@@ -282,10 +283,13 @@ class VehicleSim:
 
     def _rest(self, poses: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """(roll, pitch, z) resting at planar poses (3, P): rows x, y, yaw; one solve."""
-        yaws = poses[2][:, None, None]
-        c, s = np.cos(yaws), np.sin(yaws)
-        off, lat = self._off_row, self._lat_col
-        px = poses[0][:, None, None] + off * c - lat * s  # (poses, track, samples)
-        py = poses[1][:, None, None] + off * s + lat * c
-        pose = self._solver.solve_few(self.terrain.sample(px, py))
+        p = poses.shape[1]
+        cs = np.empty((2, p, 1, 1))  # cos(yaw), sin(yaw)
+        np.cos(poses[2], out=cs[0, :, 0, 0])
+        np.sin(poses[2], out=cs[1, :, 0, 0])
+        # x = x0 + off cos - lat sin, y = y0 + off sin + lat cos, both at once: (2, poses,
+        # track, samples), each sum in the order the two separate expressions had
+        xy = poses[:2, :, None, None] + self._off_row * cs
+        xy = xy + self._lat_pm * cs[::-1]
+        pose = self._solver.solve_few(self.terrain.sample_xy(xy))
         return pose.roll_rad, pose.pitch_rad, pose.z_m

@@ -80,3 +80,23 @@ def test_scalar_sample_is_a_zero_d_array():
     on, off = hm.sample(0.25, 0.25), hm.sample(-1.0, 0.0)
     assert isinstance(on, np.ndarray) and on.ndim == 0 and float(on) == 2.5  # mean of 0, 1, 4, 5
     assert isinstance(off, np.ndarray) and off.ndim == 0 and np.isnan(off)
+
+
+@pytest.mark.parametrize("shape", [(3, 2, 36), (5,), (161, 40)])
+def test_sample_xy_bit_identical_to_sample(shape: tuple[int, ...]) -> None:
+    """sample_xy on stacked (x, y) gives exactly sample(x, y), NaN off the map included."""
+    rng = np.random.default_rng(8)
+    hm = Heightmap(rng.normal(0.0, 0.3, (50, 70)), 0.04, (0.5, -2.0))
+    x_min, x_max, y_min, y_max = hm.extent_m
+    for margin in (0.0, 0.3):
+        x = rng.uniform(x_min - margin, x_max + margin, shape)
+        y = rng.uniform(y_min - margin, y_max + margin, shape)
+        got, want = hm.sample_xy(np.stack((x, y))), hm.sample(x, y)
+        assert got.shape == want.shape and got.tobytes() == want.tobytes()
+
+
+def test_sample_xy_rejects_unstacked_input():
+    """sample_xy needs the two coordinates on the first axis."""
+    hm = Heightmap(np.zeros((3, 3)), 1.0, (0.0, 0.0))
+    with pytest.raises(ValueError, match="shape"):
+        hm.sample_xy(np.zeros((3, 4)))

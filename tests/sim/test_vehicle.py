@@ -143,3 +143,29 @@ def test_standing_still_keeps_the_solved_resting_pose():
     assert (traj.pitch_rad == fresh.state.pitch_rad).all()
     assert (traj.z_m == fresh.state.z_m).all()
     assert sim.ahead == fresh.ahead and sim.state.t_s == pytest.approx(before.t_s + 0.05)
+
+
+def test_rest_is_bit_identical_to_separate_x_and_y_sampling():
+    """The stacked (x, y) track-sample geometry gives exactly the resting poses of the two
+    separate expressions x0 + off cos - lat sin and y0 + off sin + lat cos, off the map too."""
+    terrain = make_terrain((Ramp(start_m=(0.5, -1.0), length_m=2.0, slope_deg=12.0),))
+    sim = VehicleSim(P, terrain)
+    off, lat = sim._offsets[None, None, :], sim._lat[None, :, None]
+    x_min, x_max, y_min, y_max = terrain.extent_m
+    rng = np.random.default_rng(4)
+    for n in (1, 3, 8):
+        for _ in range(30):
+            poses = np.array(
+                [
+                    rng.uniform(x_min - 0.3, x_max + 0.3, n),
+                    rng.uniform(y_min - 0.3, y_max + 0.3, n),
+                    rng.uniform(-math.pi, math.pi, n),
+                ]
+            )
+            c, s = np.cos(poses[2])[:, None, None], np.sin(poses[2])[:, None, None]
+            px = poses[0][:, None, None] + off * c - lat * s
+            py = poses[1][:, None, None] + off * s + lat * c
+            want = sim._solver.solve_few(terrain.sample(px, py))
+            got = sim._rest(poses)
+            for g, w in zip(got, (want.roll_rad, want.pitch_rad, want.z_m), strict=True):
+                assert g.tobytes() == w.tobytes()
