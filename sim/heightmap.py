@@ -14,6 +14,8 @@ from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
 
+_GATHER_ROWS = 1024  # points from which sample gathers (cells, 4) rows (measured crossover)
+
 
 @dataclass(frozen=True)
 class Heightmap:
@@ -57,10 +59,67 @@ class Heightmap:
         iy = cy.astype(np.intp)
         tx = cx - ix
         ty = cy - iy
-        i = iy * nx + ix
-        h00, dx, dy, dxy = self._patches  # flat takes: far cheaper than 2-D fancy indexing
-        z = h00.take(i) + tx * (dx.take(i) + dxy.take(i) * ty) + dy.take(i) * ty
-        out: FloatArray = np.where(inside, z, np.nan)
+        i = iy * nx
+        i += ix
+        z = self._bilinear(i, tx, ty)
+        if not inside.all():
+            z = np.where(inside, z, np.nan)
+        out: FloatArray = np.asarray(z)  # a 0-d array for scalar input, as before
+        return out
+
+    def sample_xy(self, xy_m: FloatArray) -> FloatArray:
+        """:meth:`sample` for points given as one array (2, ...): [0] x, [1] y; the same
+        arithmetic on both coordinates at once (the same bits), fewer numpy calls for a few
+        points (the simulator's track samples)."""
+        xy = np.asarray(xy_m, dtype=np.float64)
+        if xy.ndim < 2 or xy.shape[0] != 2:
+            raise ValueError("sample_xy: expected an array of shape (2, ...)")
+        origin, upper = self._origin_scaled(xy.ndim)
+        f = xy * (1.0 / self.resolution_m) - origin
+        c = np.fmax(np.fmin(f, upper), 0.0)
+        same = c == f
+        ii = c.astype(np.intp)
+        t = c - ii
+        i = ii[1] * self.heights_m.shape[1]
+        i += ii[0]
+        z = self._bilinear(i, t[0], t[1])
+        if not same.all():
+            z = np.where(same[0] & same[1], z, np.nan)
+        return z
+
+    def _origin_scaled(self, ndim: int) -> tuple[FloatArray, FloatArray]:
+        """(origin / resolution, (nx - 1, ny - 1)) as (2, 1, ...) columns for ``ndim`` axes."""
+        got = self._columns.get(ndim)
+        if got is None:
+            ny, nx = self.heights_m.shape
+            inv = 1.0 / self.resolution_m
+            shape = (2,) + (1,) * (ndim - 1)
+            origin = np.array([self.origin_m[0] * inv, self.origin_m[1] * inv]).reshape(shape)
+            upper = np.array([nx - 1, ny - 1], dtype=np.float64).reshape(shape)
+            got = self._columns[ndim] = (origin, upper)
+        return got
+
+    def _bilinear(self, i: NDArray[np.intp], tx: FloatArray, ty: FloatArray) -> FloatArray:
+        """h00 + tx * (dx + dxy * ty) + dy * ty of cells ``i``, in place (the sums and products
+        commute exactly, so this is bit-identical to that expression)."""
+        if i.size >= _GATHER_ROWS:  # many points: one gather of each cell's four coefficients
+            q = self._patch_rows.take(i, axis=0)
+            z = q[..., 3] * ty
+            z += q[..., 1]
+            z *= tx
+            z += q[..., 0]
+            slope_y = q[..., 2] * ty
+        else:  # a few points: four flat takes cost less than the 2-D gather
+            h00, dx, dy, dxy = self._patches
+            z = dxy.take(i)
+            z *= ty
+            z += dx.take(i)
+            z *= tx
+            z += h00.take(i)
+            slope_y = dy.take(i)
+            slope_y *= ty
+        z += slope_y
+        out: FloatArray = z
         return out
 
     @cached_property
@@ -76,6 +135,15 @@ class Heightmap:
             np.ascontiguousarray(h10 - h00).ravel(),
             np.ascontiguousarray(h11 - h01 - h10 + h00).ravel(),
         )
+
+    @cached_property
+    def _columns(self) -> dict[int, tuple[FloatArray, FloatArray]]:
+        return {}
+
+    @cached_property
+    def _patch_rows(self) -> FloatArray:
+        """:attr:`_patches` as one (cells, 4) array: a gather reads each cell's row at once."""
+        return np.ascontiguousarray(np.stack(self._patches, axis=-1))
 
     def grid(self) -> tuple[FloatArray, FloatArray]:
         """World x and y coordinates of every cell centre, each (ny, nx)."""
