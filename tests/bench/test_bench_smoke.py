@@ -73,22 +73,20 @@ def test_table_marks_each_target() -> None:
     assert table_markdown(res).count("\n|") == len(rows(res)) + 1  # separator + one per row
 
 
-def test_sim_speed_uses_the_speed_module_when_present(monkeypatch: pytest.MonkeyPatch) -> None:
-    """With a ``bench.sim_speed`` module in the build, the section reports its figure (asked
-    with the configuration's quick flag) instead of measuring its own."""
-    import types
-
-    from bench import suite
+def test_sim_speed_section_reports_the_speed_bench(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The sim_speed section reports bench.sim_speed's figure, asked with the configuration's
+    quick flag, and names its per-scenario speeds in the note."""
+    from bench import sim_speed, suite
 
     asked: list[bool] = []
 
     def run(quick: bool = False) -> dict[str, object]:
         asked.append(quick)
-        return {"sim_speed_x": 42.0, "scenario": "fake"}
+        return {"sim_speed_x": 42.0, "scenarios": {"path2": {"speed_x": 41.0}}}
 
-    fake = types.ModuleType("bench.sim_speed")
-    fake.run = run  # type: ignore[attr-defined]
-    monkeypatch.setitem(sys.modules, "bench.sim_speed", fake)
+    monkeypatch.setattr(sim_speed, "run", run)
     figs, notes = suite.sim_speed(suite.Config.quick_config())
-    assert figs["sim_speed_x"] == 42.0 and figs["sim_speed"]["scenario"] == "fake"
-    assert asked == [True] and "bench.sim_speed" in notes["sim_speed_x"]
+    assert (
+        figs["sim_speed_x"] == 42.0 and figs["sim_speed"]["scenarios"]["path2"]["speed_x"] == 41.0
+    )
+    assert asked == [True] and "path2 41.0x" in notes["sim_speed_x"]
