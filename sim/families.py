@@ -9,7 +9,7 @@
   one track, a ditch, and a side slope with a rock. CG heights span 0.40..0.90 m, and each
   hazard's severity is drawn around the limit for that height (most exceed it, some do not),
   so a majority but not all turn over under `none`.
-- ``benign``: rolling ground (slopes up to ~5 deg), mild roughness and gentle turns, for the
+- ``benign``: rolling ground (slopes up to ~5 deg), mild roughness and gentle turns (radius >= 3.5 m: what the fixed camera can follow), for the
   same range of CG heights: nothing should need restricting.
 
 Every member is a scenario table in the scenario-file vocabulary (``tables``), so it can be
@@ -320,6 +320,22 @@ def _benign(rng: np.random.Generator, seed: int, i: int) -> Table:
     tt = 0.0
     while tt < t["duration_s"] - 2.0:
         tt += float(rng.uniform(1.5, 3.0))
-        steps.append((tt, float(rng.uniform(0.3, 0.86)), float(rng.uniform(-20.0, 20.0))))
+        v = float(rng.uniform(0.3, 0.86))
+        steps.append((tt, v, float(rng.uniform(-1.0, 1.0)) * _benign_turn_cap_dps(v)))
     _steps(t, *steps)
     return t
+
+
+# The fixed camera sees the ground only along its line, about +-0.42 m wide ~1.05 m ahead. On
+# an arc of radius R that line sweeps the ring of radii >= sqrt((R - 0.42)^2 + 1.05^2) about the
+# turn's centre, while the inner track runs on R - W/2 = R - 0.24: it lies in ground the line
+# has swept only for R >= ~3.4 m. A tighter benign turn drives the inner track onto ground no
+# fixed laser can have seen, where stopping (or a crawl) is the only safe answer, so it would
+# measure the camera's geometry, not over-restriction. Benign turns therefore keep R >= 3.5 m.
+BENIGN_MIN_TURN_RADIUS_M = 3.5
+_BENIGN_MAX_TURN_DPS = 20.0
+
+
+def _benign_turn_cap_dps(v_mps: float) -> float:
+    """The largest benign turn rate at ``v_mps``: the radius stays >= BENIGN_MIN_TURN_RADIUS_M."""
+    return min(_BENIGN_MAX_TURN_DPS, math.degrees(v_mps / BENIGN_MIN_TURN_RADIUS_M))

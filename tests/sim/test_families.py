@@ -53,3 +53,15 @@ def test_toml_roundtrip(tmp_path):
     b = scenario_from_mapping(t)
     assert np.array_equal(a.terrain.heights_m, b.terrain.heights_m)
     assert a.operator == b.operator and a.vehicle == b.vehicle and a.render == b.render
+
+
+def test_benign_turns_stay_within_what_the_camera_can_follow():
+    """Every benign operator step turns on a radius of at least BENIGN_MIN_TURN_RADIUS_M."""
+    from sim.families import BENIGN_MIN_TURN_RADIUS_M
+
+    steps = [op for t in tables("benign", 1, 40) for op in t["operator"]]
+    turning = [op for op in steps if op["omega_dps"] != 0.0]
+    assert len(turning) > 40  # the family still turns
+    for op in turning:
+        radius = op["v_mps"] / np.radians(abs(op["omega_dps"]))
+        assert radius >= BENIGN_MIN_TURN_RADIUS_M * 0.99  # rounding of the written values
