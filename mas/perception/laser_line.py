@@ -19,6 +19,10 @@ Two methods, chosen by ``[laser_line] method``:
     column has NO row when its peak stands less than ``min_contrast`` (or ``min_confidence``
     of the peak) above the background (no line, occlusion, noise, faint glare) or its
     equivalent width exceeds ``max_width_px`` (glare, sky, reflections, wide plateaus).
+    A column rejected while its brightest block stands well above its dimmest (a saturated
+    glare band or sky above the line) is searched once more, by the block that stands out
+    most from the blocks two either side, and accepted on the same criteria at twice the
+    contrast: a brighter plateau no longer hides the line below it.
 
 Rows count pixel centres from the top: 12.0 is the centre of the 13th row. Columns without a
 line are NaN. Everything is vectorised: no Python loop over columns, and only small windows
@@ -353,7 +357,56 @@ class _PeakPlan:
         rows /= area
         rows += lut_top.take(blk)
         rows[area > lut_area_max.take(key)] = _F32_NAN
+        # A rejected column whose brightest block stands well above its dimmest (a glare band,
+        # the sky) may still hold the line elsewhere.
+        missing = np.isnan(rows)
+        if missing.any():
+            missing &= (key >> 8) >= (packed.min(axis=0) >> 8) + 2 * cfg.min_contrast
+            cols = np.flatnonzero(missing)
+            if cols.size:
+                self._second_pass(img, cols, rows, key, area)
         return LaserLine(rows, "default", lambda: _details(key, area, cfg))
+
+    def _second_pass(
+        self,
+        img: U8Image,
+        cols: NDArray[np.intp],
+        rows: FloatArray,
+        key: NDArray[np.uint16],
+        area: FloatArray,
+    ) -> None:
+        """Columns whose brightest block was rejected as too wide (a glare band or the sky
+        above the line): search again by the block standing out most from the blocks two
+        either side (a plateau stands out by nothing, the laser by its contrast) and accept
+        it on the same half-contrast criteria. Only such columns pay for it."""
+        blocks = self.packed_high[:, cols].astype(np.int16)  # (nb, n) block maxima
+        nb = blocks.shape[0]
+        if nb < 3:
+            return
+        side = np.full_like(blocks, 255)  # the brighter block two either side; edges bright
+        side[2:] = blocks[:-2]
+        np.maximum(side[:-2], blocks[2:], out=side[:-2])
+        blk = (blocks - side).argmax(axis=0)
+        g, w, cfg = self.g, self.w, self.cfg
+        top = self.lut_offset[blk] // w
+        idx = (top[None, :] + np.arange(g)[:, None]) * w + cols[None, :]
+        win = img.ravel().take(idx).astype(np.int32)  # (g, n)
+        peak = win.max(axis=0)
+        bg = np.maximum(win[0], win[g - 1])
+        half = (peak + bg) // 2
+        above = np.maximum(win - half, 0).astype(np.float32)
+        a = above.sum(axis=0) + np.float32(1e-6)
+        r = (np.arange(g, dtype=np.float32) @ above) / a + top.astype(np.float32)
+        ok = (
+            (peak - bg >= 2 * cfg.min_contrast)  # stricter: this column's brightest was not it
+            & (peak - bg >= cfg.min_confidence * peak)
+            & (a <= cfg.max_width_px * (peak - half))
+        )
+        if ok.any():
+            c = cols[ok]
+            rows[c] = r[ok]
+            key[c] = (peak[ok] << 8 | bg[ok]).astype(np.uint16)
+            area[c] = a[ok]
 
     def _block_maxima_with_tail(self, img: U8Image) -> None:
         nb_full = self.full_blocks

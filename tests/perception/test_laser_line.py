@@ -209,3 +209,27 @@ def test_config_section_validates():
         from_mapping(LaserLineConfig, {"min_contrast": 0}, prefix="laser_line")
     cfg = from_mapping(LaserLineConfig, {"max_width_px": 12})
     assert cfg.max_width_px == 12.0
+
+
+def _band_over(line_row: float | None, seed: int = 0) -> np.ndarray:
+    """A 240x320 frame: a saturated glare band over rows 0-50 (the sky), noise, and a line."""
+    rng = np.random.default_rng(seed)
+    rr = np.arange(240, dtype=np.float64)[:, None]
+    img = 60.0 + 250.0 * np.exp(-0.5 * ((rr - 26.0) / 25.0) ** 2) + rng.normal(0, 7, (240, 320))
+    if line_row is not None:
+        img += 130.0 * np.exp(-0.5 * ((rr - line_row) / 1.2) ** 2)
+    return np.clip(np.rint(img), 0, 255).astype(np.uint8)
+
+
+def test_line_below_a_saturated_glare_band_is_found():
+    """A saturated band brighter than the line (benign-1-000's sky) does not hide the line below."""
+    line = LaserLineExtractor()(_band_over(117.3))
+    assert line.valid.mean() > 0.95
+    assert np.abs(line.rows[line.valid] - 117.3).max() < 0.3
+    assert (line.status[line.valid] == ColumnStatus.LINE).all()
+
+
+def test_glare_band_without_a_line_gives_no_row():
+    """The search past a glare band finds no line in noise alone: no false rows."""
+    for seed in range(5):
+        assert not LaserLineExtractor()(_band_over(None, seed)).valid.any()
