@@ -34,6 +34,7 @@ from mas.terrain.mapping import (
     blind_zone_cells,
     bridge_points,
     check_fits,
+    connected_points,
     rotation,
 )
 from mas.terrain.selection import select_samples
@@ -310,6 +311,7 @@ class FullTerrainModel:
             return None
         # finite and within the grid's reach in one test (NaN and inf compare False)
         valid = pts[:, 0] * pts[:, 0] + pts[:, 1] * pts[:, 1] + pts[:, 2] * pts[:, 2] < self._r2
+        valid = connected_points(pts, valid)
         if int(np.count_nonzero(valid)) < self.cfg.min_line_points:
             return None
         return pts, valid

@@ -1,5 +1,6 @@
 """Map-writing helpers of the full mode (pure functions on the height grid and arrays).
 
+- :func:`connected_points`: drops line points no neighbouring column continues (noise spikes);
 - :func:`bridge_points`: the strip a line swept since the last cycle, interpolated;
 - :func:`anchored_height`: the vehicle's height from the sensed cells under its tracks;
 - :func:`blind_zone_cells`: body (x, y) of the ground between the tracks and the line;
@@ -27,6 +28,30 @@ ANCHOR_MIN_CELLS = 10  # fewer sensed cells under the tracks: keep dead reckonin
 ANCHOR_MAX_JUMP_M = 0.10  # a larger correction is not the map: keep dead reckoning
 
 _T_CACHE: dict[int, FloatArray] = {}
+
+LINE_NEIGHBOUR_COLUMNS = 2  # a point needs a neighbour this many columns away at most ...
+LINE_NEIGHBOUR_GAP_M = 0.05  # ... and this close in 3-D (columns ~3 mm apart at 1 m)
+
+
+def connected_points(pts: FloatArray, valid: BoolArray) -> BoolArray:
+    """``valid`` less the points no column within LINE_NEIGHBOUR_COLUMNS continues within
+    LINE_NEIGHBOUR_GAP_M. The laser line is continuous across columns; a lone detection is a
+    noise spike passing the contrast test (the dark vignetted image corners, where the line
+    is absent), which triangulates to a point 10-15 cm above the ground nearer the vehicle.
+    Written as MEASURED it would hold a track up on a false rock. A real line end keeps its
+    neighbours; a line one column long is lost (unknown, the safe side)."""
+    n = pts.shape[0]
+    kept = np.zeros(n, dtype=bool)
+    gap2 = LINE_NEIGHBOUR_GAP_M * LINE_NEIGHBOUR_GAP_M
+    for k in range(1, min(LINE_NEIGHBOUR_COLUMNS, n - 1) + 1):
+        d = pts[k:] - pts[:-k]
+        near = (d * d).sum(axis=1) < gap2  # NaN compares False
+        near &= valid[k:]
+        near &= valid[:-k]
+        kept[k:] |= near
+        kept[:-k] |= near
+    kept &= valid
+    return kept
 
 
 def bridge_points(

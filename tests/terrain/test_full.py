@@ -135,3 +135,36 @@ def test_corridor_window_must_fit():
     """A corridor longer than the grid window can hold is a configuration error."""
     with pytest.raises(ValueError, match="max_ahead_m"):
         check_fits(P, TerrainConfig(max_ahead_m=3.0))
+
+
+def test_lone_noise_points_do_not_make_false_hazards():
+    """Noise spikes (one column each, 10-15 cm above the ground nearer than the line, as the
+    vignetted image corners give) are dropped: the flat run stays level and free."""
+    frames = H.drive("flat", 0.4, 0.0, 4.0)
+    m = FullTerrainModel(P, TerrainConfig())
+    rng = np.random.default_rng(5)
+    worst = 0.0
+    for f in frames:
+        pts = np.array(f.points_b, dtype=np.float64)
+        for col in rng.choice(pts.shape[0], 3, replace=False):
+            pts[col] = (rng.uniform(0.55, 0.9), rng.choice([-1, 1]) * 0.25, 0.13)
+            if col + 1 < pts.shape[0]:
+                pts[col + 1] = np.nan  # a lone spike: its neighbour has no line
+        p = m.update(f.t_s, pts, f.v_mps, f.omega_rad_s, f.roll_rad, f.pitch_rad)
+        worst = max(worst, *(max(abs(s.roll_rad), abs(s.pitch_rad)) for s in p.samples))
+    assert math.degrees(worst) < 2.0
+
+
+def test_connected_points_keeps_the_line_and_drops_lone_spikes():
+    """A continuous line (and its ends) is kept; a point no near column continues is dropped."""
+    from mas.terrain.mapping import connected_points
+
+    y = np.linspace(0.4, -0.4, 41)
+    pts = np.stack([np.full_like(y, 1.05), y, np.zeros_like(y)], axis=1)
+    pts[20] = (0.6, 0.0, 0.14)  # a spike inside the line
+    pts[30:38] = np.nan
+    pts[35] = (1.05, y[35], 0.0)  # alone between gaps wider than two columns
+    valid = np.isfinite(pts[:, 0])
+    kept = connected_points(pts, valid)
+    assert not kept[20] and not kept[35]
+    assert kept[:20].all() and kept[21:30].all() and kept[38:].all()
