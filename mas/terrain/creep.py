@@ -21,6 +21,12 @@ with its front over the edge (docs/terrain.md, "Known limits").
 The frontier is found on sensed cells only (MEASURED or BRIDGED, never FILLED), so the creep is
 anchored to the world: filling does not move it on.
 
+That argument needs the laser's ray to pass OVER the unseen ground. Where the sensed ground
+just before the frontier rises above the contact plane (``frontier_rises``: a rock's face, a
+step up), the line ends ON a face: the ray stopped there and nothing bounds the ground behind
+it, which may rise further (the rock's top). Such a frontier is blocked: the robot stops before
+it, the safe answer.
+
 A gap with sensed ground beyond it is no frontier but a hole in the map: ground the camera was
 down for (a stall), a shadow behind a bump or an edge, ground the line jumped over. The current
 plane says nothing about it. A gap no longer than half the track (less a margin) is spanned: with
@@ -127,6 +133,40 @@ class CreepPlanner:
         i = int(first[0])
         after = np.flatnonzero(sensed[i + m : i + m + self._beyond])
         return Gap(i, i + m + int(after[0]) if after.size else None)
+
+    def frontier_rises(
+        self,
+        grid: HeightGrid,
+        pose: tuple[float, float, float, float],
+        r_wb: FloatArray,
+        kappa: float,
+        f: Frontier,
+        *,
+        tol_m: float,
+    ) -> bool:
+        """True when the sensed ground just before a frontier stands more than ``tol_m`` above
+        the current contact plane: the line ends on a rising face (a rock, a step up), not
+        over a crest. The laser stopped on that face, so nothing bounds the ground behind it:
+        it may rise further (the rock's top), and the plane would hide it."""
+        x, y, yaw, z = pose
+        n = r_wb[:, 2]
+        if n[2] < 0.1:
+            return True
+        px, py, nx, ny, _ = self._tracks(x, y, yaw, kappa)
+        for side, g in zip((1.0, -1.0), f.gaps, strict=True):
+            if g is None or g.resume is not None or g.start < 1:
+                continue
+            k = np.arange(max(0, g.start - self._run), g.start)
+            sx = px[k] + side * self.hw * nx[k]
+            sy = py[k] + side * self.hw * ny[k]
+            zs, src = grid.sample(sx, sy)
+            sensed = ((src == MEASURED) | (src == BRIDGED)) & np.isfinite(zs)
+            if not sensed.any():
+                continue
+            plane = z - (n[0] * (sx - x) + n[1] * (sy - y)) / n[2]
+            if float(np.max((zs - plane)[sensed])) > tol_m:
+                return True
+        return False
 
     def span(
         self, grid: HeightGrid, pose: tuple[float, float, float, float], kappa: float, f: Frontier

@@ -420,6 +420,10 @@ class FullTerrainModel:
         f = self._creep.ground_end(self.grid, self.x_m, self.y_m, self.yaw_rad, kappa)
         if f.kind in ("none", "blocked") or f.end_m - half >= c.creep_trigger_m:
             return False
+        if f.kind == "frontier" and self._creep.frontier_rises(
+            self.grid, self.pose, r_wb, kappa, f, tol_m=BLIND_ZONE_PLANE_TOL_M
+        ):
+            return False  # the line ends on a rising face: the ground behind it is unbounded
         self._creep.span(self.grid, self.pose, kappa, f)
         if f.kind == "span":
             self._creep_h = f.end_m + half

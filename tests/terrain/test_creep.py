@@ -95,3 +95,26 @@ def test_a_frontier_on_one_track_wins_over_a_short_gap_on_the_other():
     p.span(g, POSE, 0.0, f)
     _, _, src = left_track(g, 0.42, 0.58)
     assert np.all(src == FILLED)
+
+
+def _r_wb_on(slope_x: float) -> NDArray[np.float64]:
+    """The body's rotation resting on the plane z = slope_x * x (pitched nose up)."""
+    a = np.arctan(slope_x)
+    return np.array([[np.cos(a), 0.0, -np.sin(a)], [0.0, 1.0, 0.0], [np.sin(a), 0.0, np.cos(a)]])
+
+
+def test_frontier_on_a_rising_face_is_refused():
+    """The line ending on a face rising above the contact plane (hazardous-1-011's rock) is no
+    crest: the ground behind it is unbounded, so frontier_rises refuses the creep there."""
+    g = sensed_grid(0.6)
+    xs = np.arange(0.5, 0.6 + 1e-9, CELL)
+    x, y = (a.ravel() for a in np.meshgrid(xs, np.arange(-0.3, -0.18, CELL)))
+    g.write_measured(g.index(x, y), slope(x) + 0.5 * (x - 0.45))  # a face rising under the right
+    p = planner()
+    f = p.ground_end(g, 0.0, 0.0, 0.0, 0.0)
+    assert f.kind == "frontier"
+    assert p.frontier_rises(g, POSE, _r_wb_on(0.1), 0.0, f, tol_m=0.04)
+    plain = sensed_grid(0.6)  # the same frontier on the plane itself: a crest, creep allowed
+    f2 = p.ground_end(plain, 0.0, 0.0, 0.0, 0.0)
+    assert f2.kind == "frontier"
+    assert not p.frontier_rises(plain, POSE, _r_wb_on(0.1), 0.0, f2, tol_m=0.04)
