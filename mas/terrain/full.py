@@ -34,6 +34,7 @@ from mas.terrain.mapping import (
     blind_zone_cells,
     bridge_points,
     check_fits,
+    connected_points,
     rotation,
 )
 from mas.terrain.selection import select_samples
@@ -310,6 +311,7 @@ class FullTerrainModel:
             return None
         # finite and within the grid's reach in one test (NaN and inf compare False)
         valid = pts[:, 0] * pts[:, 0] + pts[:, 1] * pts[:, 1] + pts[:, 2] * pts[:, 2] < self._r2
+        valid = connected_points(pts, valid)
         if int(np.count_nonzero(valid)) < self.cfg.min_line_points:
             return None
         return pts, valid
@@ -418,6 +420,10 @@ class FullTerrainModel:
         f = self._creep.ground_end(self.grid, self.x_m, self.y_m, self.yaw_rad, kappa)
         if f.kind in ("none", "blocked") or f.end_m - half >= c.creep_trigger_m:
             return False
+        if f.kind == "frontier" and self._creep.frontier_rises(
+            self.grid, self.pose, r_wb, kappa, f, tol_m=BLIND_ZONE_PLANE_TOL_M
+        ):
+            return False  # the line ends on a rising face: the ground behind it is unbounded
         self._creep.span(self.grid, self.pose, kappa, f)
         if f.kind == "span":
             self._creep_h = f.end_m + half
