@@ -38,7 +38,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from mas.daemon.probe import spawn_mas
+from mas.daemon.probe import sim_run_args, spawn_mas
 from protocol.keys import generate_key_file
 
 T_S = 0.02
@@ -134,25 +134,7 @@ async def _session(d: Path, key: Path, cycles: int, k: int, rt_priority: int = 0
     cpu_before = cpu_times()
     psi_before, wall_before = cpu_pressure_us(), time.monotonic()
     with (d / "mas.log").open("ab") as err:
-        mas = await spawn_mas(
-            [
-                "--sim",
-                str(scenario),
-                "--config",
-                str(mas_cfg),
-                "--listen",
-                "127.0.0.1:0",
-                "--key",
-                str(key),
-                "--report",
-                str(report),
-                "--log-format",
-                "json",
-                "--log-level",
-                "warning",
-            ],
-            stderr=err.fileno(),
-        )
+        mas = await spawn_mas(sim_run_args(scenario, key, report, mas_cfg), stderr=err.fileno())
         host, port = mas.address
         if rt_priority:
             _realtime(mas.proc.pid, rt_priority)

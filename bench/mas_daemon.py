@@ -27,7 +27,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from mas.daemon.probe import ScriptedStation, spawn_mas
+from mas.daemon.probe import ScriptedStation, sim_run_args, spawn_mas
 from protocol.keys import generate_key_file, load_key
 from protocol.messages import FaultFlag
 
@@ -62,25 +62,8 @@ async def _session(
     scenario.write_text(FLAT)
     report = directory / f"report-{cycle_period_s}-{fps}.json"
     with (directory / "mas.log").open("ab") as err:
-        mas = await spawn_mas(
-            [
-                "--sim",
-                str(scenario),
-                "--config",
-                str(_config(directory, cycle_period_s, fps)),
-                "--listen",
-                "127.0.0.1:0",
-                "--key",
-                str(key),
-                "--report",
-                str(report),
-                "--log-format",
-                "json",
-                "--log-level",
-                "warning",
-            ],
-            stderr=err.fileno(),
-        )
+        config = _config(directory, cycle_period_s, fps)
+        mas = await spawn_mas(sim_run_args(scenario, key, report, config), stderr=err.fileno())
         st = ScriptedStation(load_key(key), mas.address, cycle_period_s=cycle_period_s)
         try:
             await st.start()

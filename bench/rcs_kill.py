@@ -28,6 +28,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from mas.daemon.probe import sim_run_args
+
 ROOT = Path(__file__).resolve().parents[1]
 PY = sys.executable
 ENV = {**os.environ, "PYTHONPATH": str(ROOT), "PYTHONUNBUFFERED": "1"}
@@ -94,24 +96,7 @@ def _one_mas(
 ) -> dict[str, Any]:
     report = d / f"mas-report-{idx}.json"
     mas = _start(
-        [
-            PY,
-            "-m",
-            "mas.cli",
-            "run",
-            "--sim",
-            str(scenario),
-            "--listen",
-            "127.0.0.1:0",
-            "--key",
-            str(key),
-            "--report",
-            str(report),
-            "--log-format",
-            "json",
-            "--log-level",
-            "warning",
-        ],
+        [PY, "-m", "mas.cli", "run", *sim_run_args(scenario, key, report)],
         d / "mas.log",
         stdout=subprocess.PIPE,
     )

@@ -18,6 +18,7 @@ import signal
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from protocol.config import LinkConfig
 from protocol.events import Event, MessageReceived
@@ -168,6 +169,27 @@ class MasProcess:
             with contextlib.suppress(ProcessLookupError):
                 self.proc.kill()
             return await self.proc.wait()
+
+
+def sim_run_args(scenario: Path, key: Path, report: Path, config: Path | None = None) -> list[str]:
+    """``mas run`` arguments for a loopback session on an ephemeral port: the simulated
+    scenario, the key, the report, JSON logs at warning (the benchmarks' quiet set-up)."""
+    cfg = ["--config", str(config)] if config is not None else []
+    return [
+        "--sim",
+        str(scenario),
+        *cfg,
+        "--listen",
+        "127.0.0.1:0",
+        "--key",
+        str(key),
+        "--report",
+        str(report),
+        "--log-format",
+        "json",
+        "--log-level",
+        "warning",
+    ]
 
 
 async def spawn_mas(

@@ -113,3 +113,21 @@ def test_missing_device_on_the_robot(tmp_path: Path, key_file: Path) -> None:
     assert p.returncode == 2 and "Traceback" not in p.stderr
     assert p.stderr.strip().splitlines()[-1].startswith("mas run: error: [camera]")
     assert "missing.mp4" in p.stderr.strip().splitlines()[-1]
+
+
+def test_sim_run_args_parse_as_mas_run_options(tmp_path: Path) -> None:
+    """The benchmarks' ``mas run`` argument list is what ``mas run``'s own parser accepts:
+    the scenario, an ephemeral port, the key, the report, the config when given, quiet logs."""
+    import argparse
+
+    from mas.commands import run as run_cmd
+    from mas.daemon.probe import sim_run_args
+
+    parser = argparse.ArgumentParser()
+    run_cmd.add_arguments(parser)
+    sc, key, rep, cfg = (tmp_path / n for n in ("s.toml", "k.key", "r.json", "m.toml"))
+    with_cfg = parser.parse_args(sim_run_args(sc, key, rep, cfg))
+    assert (with_cfg.sim, with_cfg.key, with_cfg.report) == (str(sc), str(key), str(rep))
+    assert str(with_cfg.config) == str(cfg) and with_cfg.listen == "127.0.0.1:0"
+    assert with_cfg.log_format == "json" and with_cfg.log_level == "warning"
+    assert parser.parse_args(sim_run_args(sc, key, rep)).config is None
