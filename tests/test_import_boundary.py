@@ -91,6 +91,8 @@ CORE_MODULES = [
     "rcs.daemon.accounting",
     "rcs.daemon.cycle_record",
     "rcs.daemon.demo_report",
+    "common.jit",
+    "vehicle.kernels",
 ]
 FORBIDDEN = ["asyncio", "socket", "serial", "cv2", "evdev", "selectors"]
 

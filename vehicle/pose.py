@@ -37,13 +37,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-FloatArray = NDArray[np.float64]
-IntArray = NDArray[np.intp]
+from vehicle import kernels
 
-MAX_SLOPE = 4.0  # |dz/dx| of 76 degrees
-_TIE_M = 1e-12  # H_c this close to the best crossing: the balanced case
-_CHUNK_ELEMENTS = 1 << 20  # poses per pass: at most ~8 MB of work arrays
-_WORK_BYTES = 32 << 20  # work arrays kept per thread, one exact-size set per (N, pose count)
+FloatArray = NDArray[np.float64]
+
+MAX_SLOPE = kernels.MAX_SLOPE  # |dz/dx| of 76 degrees
+_CHUNK_ELEMENTS = 1 << 20  # sets RestingSolver._chunk (the former work arrays' bound)
 _MAX_SOLVERS = 8  # solvers cached per thread by resting_pose
 
 
@@ -62,11 +61,9 @@ class RestingSolver:
     """Resting poses for one set of track sample offsets, with its tables precomputed.
 
     ``x_m`` (N,) are the sample positions along each track relative to the vehicle centre,
-    forward positive; they must be evenly spaced and centred (``track_sample_offsets``).
-    Arrays run with the pose axis last, so every reduction runs over a leading axis (numpy
-    reduces short inner axes an order of magnitude slower). Work arrays are kept between calls
-    per thread, so solvers may be shared across threads; many poses at once are solved in
-    chunks, so the work arrays stay under ~8 MB.
+    forward positive; they must be evenly spaced and centred (``track_sample_offsets``). The
+    solve is a compiled kernel (vehicle.kernels, pose by pose, a few µs a pose), warmed up when
+    the first solver is built; solvers hold no per-call state and may be shared across threads.
     """
 
     def __init__(self, x_m: FloatArray, half_width_m: float) -> None:
@@ -84,28 +81,18 @@ class RestingSolver:
                 "RestingSolver: x_m must be evenly spaced, increasing and centred on the vehicle "
                 "(use track_sample_offsets)"
             )
-        self.x = x
+        self.x = np.ascontiguousarray(x)
         self.half_width_m = float(half_width_m)
         self.n = n
         c = n - 1
-        self._c = c
         u = (np.arange(2 * n - 1) - c) * float(step[0])  # x_i + x_j for i + j = m
-        rise = -u[:c]  # |u_m| of the rising lines (m < c)
-        fall = u[c + 1 :]  # u_m of the falling lines (m > c)
-        den = rise[:, None] + fall[None, :]
-        self._inv_den = (1.0 / den)[:, :, None]
-        self._rise3 = rise[:, None, None]
-        self._inv_rise = (1.0 / rise)[:, None]
-        self._inv_fall = (1.0 / fall)[:, None]
-        self._xcol = x[None, :, None]
-        # the same tables for solve_few's pose-first layout
-        self._inv_den_first = 1.0 / den
-        self._rise_first = rise[:, None]
-        self._inv_rise_first = (1.0 / rise)[None, :]
-        self._xrow = x[None, None, :]
-        hiw = 0.5 / self.half_width_m
-        self._mix = np.array([[0.5, 0.5], [hiw, -hiw]])  # (cL, cR) -> (z0, b)
+        self._rise = np.ascontiguousarray(-u[:c])  # |u_m| of the rising lines (m < c)
+        self._fall = np.ascontiguousarray(u[c + 1 :])  # u_m of the falling lines (m > c)
+        self._inv_den = 1.0 / (self._rise[:, None] + self._fall[None, :])
+        # the most poses solve_tracks_rocking takes (the bound of the former work arrays; the
+        # terrain model decides by it which of the two it calls)
         self._chunk = max(1, _CHUNK_ELEMENTS // (n * (2 * n - 1) + 2 * c * c))
+        _warm_up()
 
     def solve(self, z_left_m: FloatArray, z_right_m: FloatArray) -> RestingPose:
         """Resting poses for heights under the left and right tracks, each of shape (..., N)."""
@@ -116,27 +103,17 @@ class RestingSolver:
                 f"RestingSolver.solve: z_left_m and z_right_m must be (..., {self.n}) of one shape"
             )
         shape = zl.shape[:-1]
-        z = np.stack((zl.reshape(-1, self.n).T, zr.reshape(-1, self.n).T))
-        p = self.solve_tracks(z)
-        return RestingPose(
-            p.roll_rad.reshape(shape),
-            p.pitch_rad.reshape(shape),
-            p.z_m.reshape(shape),
-            p.slope_x.reshape(shape),
-            p.slope_y.reshape(shape),
-        )
+        z = np.stack((zl.reshape(-1, self.n), zr.reshape(-1, self.n)), axis=1)
+        out = self._solve(z, rocking=False)[0][0]
+        return RestingPose(*(f.reshape(shape) for f in out))
 
     def solve_tracks(self, z_m: FloatArray) -> RestingPose:
-        """The fast path: heights ``z_m`` of shape (2, N, P), [0] left and [1] right track, the
-        pose axis last; the result's arrays are (P,)."""
+        """Heights ``z_m`` of shape (2, N, P), [0] left and [1] right track, the pose axis
+        last (the terrain model's layout); the result's arrays are (P,)."""
         z = np.asarray(z_m, dtype=np.float64)
         if z.ndim != 3 or z.shape[:2] != (2, self.n):
             raise ValueError(f"RestingSolver.solve_tracks: z_m must be (2, {self.n}, poses)")
-        p = z.shape[2]
-        if p > self._chunk:  # bounded memory: solve in chunks of poses
-            parts = [self._solve(z[:, :, i : i + self._chunk]) for i in range(0, p, self._chunk)]
-            return RestingPose(*(np.concatenate(f) for f in zip(*parts, strict=True)))
-        return RestingPose(*self._solve(z))
+        return RestingPose(*self._solve(z.transpose(2, 0, 1), rocking=False)[0][0])
 
     def solve_tracks_rocking(self, z_m: FloatArray) -> tuple[RestingPose, RestingPose | None]:
         """:meth:`solve_tracks`, plus the other end of every balanced pose's interval.
@@ -145,7 +122,7 @@ class RestingSolver:
         slope of [a_lo, a_hi]: the vehicle may rock between the two ends. The first result is
         the tie rule's a_hi (what the simulator uses); the second takes a_lo where a pose is
         balanced and equals the first elsewhere, or is None when no pose is balanced. One
-        max-plus convolution serves both. For at most one chunk of poses (the terrain model's
+        max-plus convolution serves both. For at most ``_chunk`` poses (the terrain model's
         corridor)."""
         z = np.asarray(z_m, dtype=np.float64)
         if z.ndim != 3 or z.shape[:2] != (2, self.n) or z.shape[2] > self._chunk:
@@ -153,142 +130,42 @@ class RestingSolver:
                 f"RestingSolver.solve_tracks_rocking: z_m must be (2, {self.n}, poses), at "
                 f"most {self._chunk} poses"
             )
-        hi, lo = self._solve_ends(z, rocking=True)
-        return RestingPose(*hi), (RestingPose(*lo) if lo is not None else None)
+        out, balanced = self._solve(z.transpose(2, 0, 1), rocking=True)
+        return RestingPose(*out[0]), (RestingPose(*out[1]) if balanced else None)
 
     def solve_few(self, z_m: FloatArray) -> RestingPose:
-        """:meth:`solve_tracks` for a few poses with the pose axis FIRST: heights (P, 2, N),
-        [:, 0] left and [:, 1] right track; the result's arrays are (P,).
-
-        The same arithmetic element by element (so bit-identical results), laid out so that the
-        inner loops run along the N samples instead of the P poses: for the simulator's few
-        poses per motor tick this runs about twice as fast as the pose-last layout, which wins
-        for the terrain model's many poses."""
+        """:meth:`solve_tracks` with the pose axis FIRST: heights (P, 2, N), [:, 0] left and
+        [:, 1] right track (the simulator's layout); the result's arrays are (P,)."""
         z = np.asarray(z_m, dtype=np.float64)
         if z.ndim != 3 or z.shape[1:] != (2, self.n):
             raise ValueError(f"RestingSolver.solve_few: z_m must be (poses, 2, {self.n})")
-        p = z.shape[0]
-        if p == 0:
-            return RestingPose(*((np.zeros(0),) * 5))
-        c = self._c
-        skew, band, cols = _work_buffers_first(self.n, p)
-        np.add(z[:, 0, :, None], z[:, 1, None, :], out=band)
-        h = skew.max(axis=1)  # (P, 2N-1): H_m
-        tmp = np.subtract(h[:, None, c + 1 :], h[:, :c, None])
-        tmp *= self._inv_den_first
-        cross = np.multiply(tmp, self._rise_first)
-        cross += h[:, :c, None]
-        flat = cross.reshape(p, c * c)
-        best = flat.argmax(axis=1)  # NaN first, as in _solve_ends
-        a = tmp.reshape(p, c * c)[cols, best]
-        hc = h[:, c]
-        balanced = flat[cols, best] <= hc + _TIE_M
-        if balanced.any():
-            a = np.where(balanced, ((hc[:, None] - h[:, :c]) * self._inv_rise_first).min(axis=1), a)
-        np.minimum(np.maximum(a, -MAX_SLOPE, out=a), MAX_SLOPE, out=a)
-        # (2, P) contiguous, as _pose has it, so the matrix product takes the same path
-        cont = np.ascontiguousarray((z - a[:, None, None] * self._xrow).max(axis=2).T)
-        z0, b = self._mix @ cont
-        pitch = np.arctan(a)
-        np.negative(pitch, out=pitch)
-        roll = np.arctan2(b, np.hypot(1.0, a))
-        return RestingPose(roll, pitch, z0, a, b)
+        return RestingPose(*self._solve(z, rocking=False)[0][0])
 
-    def _solve(self, z: FloatArray) -> tuple[FloatArray, ...]:
-        """(roll, pitch, z0, a, b) for at most one chunk of poses, heights (2, N, P)."""
-        return self._solve_ends(z, rocking=False)[0]
-
-    def _solve_ends(
-        self, z: FloatArray, *, rocking: bool
-    ) -> tuple[tuple[FloatArray, ...], tuple[FloatArray, ...] | None]:
-        """The tie rule's poses, and with ``rocking`` the a_lo poses (None when no pose is
-        balanced)."""
-        c = self._c
-        p = z.shape[2]
-        lo: tuple[FloatArray, ...] | None = None
-        if p == 0:
-            return (np.zeros(0),) * 5, None
-        skew, band, cols = _work_buffers(self.n, p)
-        # max-plus convolution: band[i, j] is skew[i, i + j]; the rest of skew stays -inf
-        np.add(z[0][:, None, :], z[1][None, :, :], out=band)
-        h = skew.max(axis=0)  # (2N-1, P): H_m
-        # rising line m meets falling line k at slope (H_k - H_m) / den, height H_m + slope r_m
-        tmp = np.subtract(h[None, c + 1 :, :], h[:c, None, :])  # fresh arrays come cache-hot
-        tmp *= self._inv_den
-        cross = np.multiply(tmp, self._rise3)
-        cross += h[:c, None, :]
-        flat = cross.reshape(c * c, p)
-        # NaN heights make NaN crossings, which argmax picks first: an unknown pose gets a NaN
-        # slope and so NaN everywhere (tests)
-        best = flat.argmax(axis=0)
-        a = tmp.reshape(c * c, p)[best, cols]  # the best crossing's slope
-        hc = h[c]
-        balanced = flat[best, cols] <= hc + _TIE_M
-        if balanced.any():
-            if rocking:
-                # the bottom of the interval: the smallest slope keeping every falling line
-                # <= H_c
-                a_lo = np.where(balanced, ((h[c + 1 :] - hc) * self._inv_fall).max(axis=0), a)
-                lo = self._pose(z, a_lo)
-            # the top of the optimal interval: the largest slope keeping every rising line <= H_c
-            a = np.where(balanced, ((hc - h[:c]) * self._inv_rise).min(axis=0), a)
-        return self._pose(z, a), lo
-
-    def _pose(self, z: FloatArray, a: FloatArray) -> tuple[FloatArray, ...]:
-        """(roll, pitch, z0, a, b) resting at slope ``a`` (clamped) on heights (2, N, P)."""
-        np.minimum(np.maximum(a, -MAX_SLOPE, out=a), MAX_SLOPE, out=a)
-        cont = (z - a * self._xcol).max(axis=1)  # (2, P): contact height under each track centre
-        z0, b = self._mix @ cont  # centre height and cross slope
-        pitch = np.arctan(a)
-        np.negative(pitch, out=pitch)
-        roll = np.arctan2(b, np.hypot(1.0, a))
-        return roll, pitch, z0, a, b
+    def _solve(self, z: FloatArray, *, rocking: bool) -> tuple[FloatArray, int]:
+        """The kernel on heights (P, 2, N): ((2, 5, P) poses, balanced count)."""
+        out: tuple[FloatArray, int] = kernels.resting_poses(
+            np.ascontiguousarray(z),
+            self.x,
+            self._rise,
+            self._fall,
+            self._inv_den,
+            self.half_width_m,
+            rocking,
+        )
+        return out
 
 
 _local = threading.local()
-WorkBuffers = tuple[FloatArray, FloatArray, IntArray]
+_warm = False
 
 
-def _work_buffers(n: int, p: int) -> WorkBuffers:
-    """Work arrays for N samples and exactly P poses, kept per thread within a memory budget
-    (contiguous exact sizes run ~20 % faster than slices of bigger ones, and solvers built
-    later, e.g. by a new terrain model, reuse them): the skewed sum buffer, whose padding is
-    -inf and never written, its band view and the column index."""
-    work: dict[tuple[int, int], WorkBuffers] | None = getattr(_local, "work", None)
-    if work is None:
-        work = _local.work = {}
-    got = work.get((n, p))
-    if got is None:
-        size = 8 * p * n * (2 * n - 1)
-        used: int = getattr(_local, "work_bytes", 0)
-        if used + size > _WORK_BYTES:
-            work.clear()
-            used = 0
-        skew = np.full((n, 2 * n - 1, p), -np.inf)
-        s0, s1, s2 = skew.strides
-        band = np.ndarray((n, n, p), np.float64, buffer=skew, strides=(s0 + s1, s1, s2))
-        got = (skew, band, np.arange(p))
-        work[(n, p)] = got
-        _local.work_bytes = used + size
-    return got
-
-
-def _work_buffers_first(n: int, p: int) -> WorkBuffers:
-    """:func:`_work_buffers` for solve_few's layout: skew (P, N, 2N-1), band[p, i, j] is
-    skew[p, i, i + j]."""
-    work: dict[tuple[int, int], WorkBuffers] | None = getattr(_local, "work_first", None)
-    if work is None:
-        work = _local.work_first = {}
-    got = work.get((n, p))
-    if got is None:
-        if len(work) >= 16:  # a few pose counts only (one motor tick's steps + look-ahead)
-            work.clear()
-        skew = np.full((p, n, 2 * n - 1), -np.inf)
-        s0, s1, s2 = skew.strides
-        band = np.ndarray((p, n, n), np.float64, buffer=skew, strides=(s0, s1 + s2, s2))
-        got = (skew, band, np.arange(p))
-        work[(n, p)] = got
-    return got
+def _warm_up() -> None:
+    """Compile (or load from the cache) the kernels once per process, when the first solver is
+    built: a daemon builds its solvers at start-up, so no cycle waits for a compile."""
+    global _warm  # noqa: PLW0603 - a process-wide once flag
+    if not _warm:
+        kernels.warm_up()
+        _warm = True
 
 
 def resting_pose(

@@ -105,7 +105,8 @@ def test_both_layouts_give_one_answer():
 
 
 def test_repeated_calls_and_pose_counts_do_not_interfere():
-    """Work buffers reused across calls and pose counts never leak one call into the next."""
+    """Calls with different pose counts, on one solver or fresh ones, never leak one call into
+    the next."""
     rng = np.random.default_rng(4)
     x = X_TERRAIN
     s = RestingSolver(x, HW)
@@ -116,20 +117,22 @@ def test_repeated_calls_and_pose_counts_do_not_interfere():
         assert np.array_equal(u, v)
 
 
-def test_many_poses_are_solved_in_chunks_with_the_same_answers():
-    """More poses than one pass takes (1 cm samples) give the one-at-a-time results (to
-    rounding: numpy's vector and scalar loops may differ in the last bit)."""
+def test_many_poses_at_once_give_the_one_at_a_time_answers():
+    """Many poses in one call (1 cm samples, more than solve_tracks_rocking takes) give exactly
+    the results of solving each alone (the kernel solves pose by pose)."""
     rng = np.random.default_rng(6)
     x = track_sample_offsets(0.70, 0.01)
     z = np.cumsum(rng.normal(0, 0.005, (2, x.size, 130)), axis=1)
     s = RestingSolver(x, HW)
-    assert s._chunk < 130  # the chunked path really runs
+    assert s._chunk < 130
     many = s.solve_tracks(z)
     for i in (0, 51, 52, 53, 129):
         one = s.solve_tracks(z[:, :, i : i + 1])
-        assert many.z_m[i] == pytest.approx(one.z_m[0], abs=1e-14)
-        assert many.roll_rad[i] == pytest.approx(one.roll_rad[0], abs=1e-14)
+        for name in ("roll_rad", "pitch_rad", "z_m", "slope_x", "slope_y"):
+            assert getattr(many, name)[i] == getattr(one, name)[0], name
     assert many.pitch_rad.shape == (130,)
+    with pytest.raises(ValueError, match="at most"):
+        s.solve_tracks_rocking(z)
 
 
 def test_plane_and_unknown():
