@@ -66,11 +66,16 @@ def _materialise(module: str) -> dict[str, Any]:
     return names
 
 
+_warmed: set[str] = set()
+
+
 def warm_up(*modules: str) -> float:
-    """Import each kernels module and run its ``warm_up()`` (every kernel once, on the argument
-    types its callers pass: compiled or loaded from the cache now, not in a cycle). Returns the
-    seconds it took (mostly numba's import and the cache loads; a cold compile takes longer)."""
+    """Import each kernels module and run its ``warm_up()`` once per process (every kernel
+    once, on the argument types its callers pass: compiled, or loaded from the cache, now and
+    not in a cycle). Returns the seconds it took (0 when all were warm already)."""
     t0 = time.perf_counter()
     for name in modules:
-        importlib.import_module(name).warm_up()
+        if name not in _warmed:
+            importlib.import_module(name).warm_up()
+            _warmed.add(name)
     return time.perf_counter() - t0

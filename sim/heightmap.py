@@ -137,6 +137,18 @@ class Heightmap:
         )
 
     @cached_property
+    def kernel_table(self) -> tuple[FloatArray, FloatArray]:
+        """(table, hp): this map as sim.kernels takes it: the (cells, 4) bilinear coefficients
+        and (nx - 1, ny - 1, 1/resolution, origin x and y times 1/resolution, nx)."""
+        ny, nx = self.heights_m.shape
+        inv = 1.0 / self.resolution_m
+        hp = np.array(
+            [nx - 1, ny - 1, inv, self.origin_m[0] * inv, self.origin_m[1] * inv, nx],
+            dtype=np.float64,
+        )
+        return self._patch_rows, hp
+
+    @cached_property
     def _columns(self) -> dict[int, tuple[FloatArray, FloatArray]]:
         return {}
 

@@ -21,6 +21,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from common import jit
 from mas.perception.geometry import DEFAULT_LASER_ORIGIN_M, SensorHead, default_sensor_head
 from sim.heightmap import Heightmap
 from sim.laser_raycast import march, visible_from
@@ -99,6 +100,7 @@ class LaserRenderer:
         laser_origin_b: tuple[float, float, float] = DEFAULT_LASER_ORIGIN_M,
         seed: int = 0,
     ) -> None:
+        jit.warm_up("sim.kernels")  # the ray march: compiled now, not in the first frame
         self.terrain = terrain
         self.conditions = c = conditions or RenderConditions()
         self.head = head or default_sensor_head(c.width_px, c.height_px)

@@ -21,6 +21,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from common import jit
+from sim import kernels
 from sim.heightmap import Heightmap
 from vehicle import VehicleParams
 from vehicle.pose import RestingSolver, track_sample_offsets
@@ -145,9 +147,7 @@ class VehicleSim:
         self._a_lim = self.motor.accel_limit_mps2 or params.a_c_mps2
         self._alpha_lim = math.radians(self.motor.alpha_limit_dps2)
         self._ahead_d = np.asarray(self.ahead_m, dtype=np.float64)
-        self._off_row = self._offsets[None, None, None, :]
-        # (-lat, +lat): x takes - lat * sin(yaw) as + (-lat) * sin(yaw), the same bits
-        self._lat_pm = np.stack((-self._lat, self._lat))[:, None, :, None]
+        jit.warm_up("sim.kernels")
         d = self._ahead_d
         roll, pitch, z = self._rest(
             np.array(
@@ -283,13 +283,10 @@ class VehicleSim:
 
     def _rest(self, poses: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """(roll, pitch, z) resting at planar poses (3, P): rows x, y, yaw; one solve."""
-        p = poses.shape[1]
-        cs = np.empty((2, p, 1, 1))  # cos(yaw), sin(yaw)
-        np.cos(poses[2], out=cs[0, :, 0, 0])
-        np.sin(poses[2], out=cs[1, :, 0, 0])
-        # x = x0 + off cos - lat sin, y = y0 + off sin + lat cos, both at once: (2, poses,
-        # track, samples), each sum in the order the two separate expressions had
-        xy = poses[:2, :, None, None] + self._off_row * cs
-        xy = xy + self._lat_pm * cs[::-1]
-        pose = self._solver.solve_few(self.terrain.sample_xy(xy))
+        cs = np.empty((2, poses.shape[1]))  # cos(yaw), sin(yaw): numpy's, as before
+        np.cos(poses[2], out=cs[0])
+        np.sin(poses[2], out=cs[1])
+        table, hp = self.terrain.kernel_table
+        z = kernels.track_heights(poses, cs, self._offsets, self._lat, table, hp)
+        pose = self._solver.solve_few(z)
         return pose.roll_rad, pose.pitch_rad, pose.z_m

@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from common import jit
 from vehicle import kernels
 
 FloatArray = NDArray[np.float64]
@@ -92,7 +93,7 @@ class RestingSolver:
         # the most poses solve_tracks_rocking takes (the bound of the former work arrays; the
         # terrain model decides by it which of the two it calls)
         self._chunk = max(1, _CHUNK_ELEMENTS // (n * (2 * n - 1) + 2 * c * c))
-        _warm_up()
+        jit.warm_up("vehicle.kernels")  # once per process: no compile in a later cycle
 
     def solve(self, z_left_m: FloatArray, z_right_m: FloatArray) -> RestingPose:
         """Resting poses for heights under the left and right tracks, each of shape (..., N)."""
@@ -156,16 +157,6 @@ class RestingSolver:
 
 
 _local = threading.local()
-_warm = False
-
-
-def _warm_up() -> None:
-    """Compile (or load from the cache) the kernels once per process, when the first solver is
-    built: a daemon builds its solvers at start-up, so no cycle waits for a compile."""
-    global _warm  # noqa: PLW0603 - a process-wide once flag
-    if not _warm:
-        kernels.warm_up()
-        _warm = True
 
 
 def resting_pose(
