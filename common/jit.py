@@ -62,8 +62,26 @@ def _materialise(module: str) -> dict[str, Any]:
             import numba
 
             for k, v in lazy:
-                names[k] = numba.njit(cache=True, nogil=True)(v.fn)
+                try:
+                    names[k] = numba.njit(cache=True, nogil=True)(v.fn)
+                except RuntimeError as e:  # no writable cache directory anywhere
+                    if not _no_cache_warned:
+                        _warn_no_cache(str(e))
+                    names[k] = numba.njit(nogil=True)(v.fn)
     return names
+
+
+_no_cache_warned = False
+
+
+def _warn_no_cache(error: str) -> None:
+    global _no_cache_warned  # noqa: PLW0603 - warn once per process
+    _no_cache_warned = True
+    _log().warning(
+        "no writable numba cache: kernels are compiled at every start (seconds); set "
+        "NUMBA_CACHE_DIR to a writable directory",
+        error=error,
+    )
 
 
 _warmed: set[str] = set()
@@ -79,3 +97,10 @@ def warm_up(*modules: str) -> float:
             importlib.import_module(name).warm_up()
             _warmed.add(name)
     return time.perf_counter() - t0
+
+
+def _log() -> Any:
+    """structlog's logger, imported on use (it loads asyncio: not at a core module's import)."""
+    import structlog
+
+    return structlog.get_logger(__name__)

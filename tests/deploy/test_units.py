@@ -112,6 +112,15 @@ def test_mas_service_required_settings() -> None:
     assert re.search(r"^#\s*CPUSchedulingPolicy=fifo", text, re.M), "realtime option missing"
 
 
+def test_mas_service_gives_numba_a_writable_cache() -> None:
+    """Under ProtectSystem=strict the install is read-only: NUMBA_CACHE_DIR points into the
+    unit's own CacheDirectory, so compiled kernels survive restarts."""
+    svc = parse_unit((DEPLOY / "mas.service").read_text())["Service"]
+    env = dict(v.split("=", 1) for line in svc["Environment"] for v in line.split())
+    assert svc["CacheDirectory"] == ["turnover-guard"]
+    assert env["NUMBA_CACHE_DIR"].startswith("/var/cache/turnover-guard/")
+
+
 def test_realtime_dropin() -> None:
     """The optional drop-in switches the MAS to SCHED_FIFO with a valid priority."""
     svc = parse_unit((DEPLOY / "mas.service.d" / "realtime.conf").read_text())["Service"]
