@@ -253,3 +253,134 @@ def warm_up() -> None:
     spacing = np.linspace(0.0, 2.0, 5)
     march_rays(table, hp, mflat, mp, o, dirs, np.array([4.0, 0.5]), spacing)
     visible(table, hp, mflat, mp, o, np.array([[0.5, 0.0, 0.0]]), 0.04, spacing)
+    cols = np.array([1.2, 2.6, 0.4])
+    ok = np.array([True, True, True])
+    pts = np.zeros((3, 3))
+    ec, er, ep = line_pieces(cols, cols, cols, ok, pts, np.array([4.0, 4.0, 0.03]))
+    base = np.zeros((4, 4), dtype=np.uint8)
+    base.setflags(write=False)  # the renderer's noise pool is read-only
+    img = base.copy()
+    draw_pieces(img, base, np.zeros(4), ec, er, ep, np.arange(-1, 2), -0.5)
+
+
+@kernel
+def line_pieces(
+    cols: FloatArray,
+    rows: FloatArray,
+    gain: FloatArray,
+    ok: BoolArray,
+    points_b: FloatArray,
+    size: FloatArray,
+) -> tuple[NDArray[np.intp], FloatArray, FloatArray]:
+    """sim.render's line samples: integer columns with the line's row and brightness there,
+    then only those inside the image (``size`` = (width, height, max gap)) and the brightest
+    in each column (ties kept). Neighbouring drawable hits closer than the gap are joined
+    (columns between them interpolated), a hit joined to neither is drawn in its own column;
+    joined pairs first, then lone hits, each in ray order."""
+    n = ok.shape[0]
+    w = int(size[0])
+    h = size[1]
+    joined = np.zeros(n, dtype=np.bool_)
+    linked = np.zeros(n, dtype=np.bool_)
+    for i in range(n - 1):
+        s0 = points_b[i + 1, 0] - points_b[i, 0]
+        s1 = points_b[i + 1, 1] - points_b[i, 1]
+        s2 = points_b[i + 1, 2] - points_b[i, 2]
+        if ok[i] and ok[i + 1] and math.sqrt(s0 * s0 + s1 * s1 + s2 * s2) < size[2]:
+            joined[i] = True
+            linked[i] = True
+            linked[i + 1] = True
+    pairs = 0
+    for i in range(n):
+        pairs += int(joined[i]) + int(ok[i] and not linked[i])
+    pa = np.empty(pairs, dtype=np.intp)
+    pb = np.empty(pairs, dtype=np.intp)
+    k = 0
+    for i in range(n - 1):
+        if joined[i]:
+            pa[k] = i
+            pb[k] = i + 1
+            k += 1
+    for i in range(n):
+        if ok[i] and not linked[i]:
+            pa[k] = i
+            pb[k] = i
+            k += 1
+    # columns lo <= col < hi of each pair (half-open: shared ends drawn once)
+    lo = np.empty(pairs)
+    hi = np.empty(pairs)
+    count = 0
+    for k in range(pairs):
+        c0 = cols[pa[k]]
+        c1 = cols[pb[k]]
+        if pa[k] == pb[k]:
+            lo[k] = np.rint(c0)
+            hi[k] = lo[k] + 1
+        else:
+            lo[k] = np.ceil(min(c0, c1))
+            hi[k] = np.ceil(max(c0, c1))
+        m = 0
+        while lo[k] + m < hi[k]:
+            m += 1
+        count += m
+    ec = np.empty(count, dtype=np.intp)
+    er = np.empty(count)
+    ep = np.empty(count)
+    j = 0
+    for k in range(pairs):
+        a = pa[k]
+        b = pb[k]
+        span = cols[b] - cols[a]
+        m = 0
+        while lo[k] + m < hi[k]:
+            col = lo[k] + m
+            f = 0.0 if a == b else (col - cols[a]) / span
+            ec[j] = int(col)
+            er[j] = rows[a] + f * (rows[b] - rows[a])
+            ep[j] = gain[a] + f * (gain[b] - gain[a])
+            j += 1
+            m += 1
+    # inside the image, then the brightest piece of each column
+    best = np.zeros(w)
+    keep = np.zeros(count, dtype=np.bool_)
+    for j in range(count):
+        keep[j] = ec[j] >= 0 and ec[j] < w and er[j] > -0.5 and er[j] < h - 0.5
+        if keep[j]:
+            best[ec[j]] = max(best[ec[j]], ep[j])
+    top = 0
+    for j in range(count):
+        if keep[j] and ep[j] >= best[ec[j]]:
+            ec[top] = ec[j]
+            er[top] = er[j]
+            ep[top] = ep[j]
+            top += 1
+    return ec[:top].copy(), er[:top].copy(), ep[:top].copy()
+
+
+@kernel
+def draw_pieces(
+    img: NDArray[np.uint8],
+    base: NDArray[np.uint8],
+    truth: FloatArray,
+    ec: NDArray[np.intp],
+    er: FloatArray,
+    ep: FloatArray,
+    window: NDArray[np.intp],
+    coef: float,
+) -> None:
+    """Add each piece's Gaussian profile across the line (rows floor(er) + window, peak ep,
+    exp(coef (row - er)^2)) to ``base`` into ``img``, saturating at 255; where pieces overlap
+    the last one drawn wins. truth[ec] = er."""
+    h = img.shape[0]
+    for p in range(ec.shape[0]):
+        col = ec[p]
+        r = er[p]
+        truth[col] = r
+        r0 = int(np.floor(r))
+        for i in range(window.shape[0]):
+            row = r0 + window[i]
+            if row < 0 or row >= h:
+                continue
+            d = row - r
+            v = base[row, col] + ep[p] * math.exp(d * d * coef)
+            img[row, col] = np.uint8(min(v, 255.0))

@@ -1,6 +1,6 @@
 """The simulator's compiled kernels against the numpy formulations they replaced.
 
-The ray march, the visibility test and the track heights are the same operations in the same
+The ray march, the visibility test, the track heights and the line drawing are the same operations in the same
 order as their references (tests/sim/raycast_reference.py, Heightmap.sample), so the results
 are bit-identical here; NaN (off the map, no hit) where the references give NaN.
 """
@@ -13,10 +13,12 @@ import pytest
 from sim import kernels
 from sim.heightmap import Heightmap
 from sim.laser_raycast import march, visible_from
+from sim.render import LaserRenderer, RenderConditions
 from sim.terrain_features import Noise, Ramp, Rock, Step
 from sim.vehicle import VehicleSim
 from tests.sim.conftest import make_terrain
 from tests.sim.raycast_reference import reference_march, reference_visible_from
+from tests.sim.render_reference import reference_draw
 from vehicle import VehicleParams
 
 TERRAINS = {
@@ -114,3 +116,33 @@ def test_track_heights_match_separate_sampling():
     table, hp = terrain.kernel_table
     got = kernels.track_heights(poses, cs, sim._offsets, sim._lat, table, hp)
     assert _same(got, want)
+
+
+@pytest.mark.parametrize(
+    "conditions",
+    [
+        RenderConditions(),
+        RenderConditions(laser_peak=600.0, line_sigma_px=2.5, speckle=0.3),  # saturates
+        RenderConditions(width_px=160, height_px=120, rays=301, speckle=0.0),  # overlaps
+    ],
+)
+def test_line_drawing_matches_the_numpy_reference(conditions):
+    """The drawn frames (image and truth rows) equal the former numpy drawing bit for bit
+    over a drive across rocks and noise, the renderers' random streams staying in step."""
+    terrain = make_terrain(
+        (Noise(0.02, 0.2, seed=2), Rock((1.2, 0.25), 0.2, 0.15), Rock((1.6, -0.3), 0.3, 0.1)),
+        x=(-2.0, 6.0),
+    )
+    sim = VehicleSim(VehicleParams(), terrain)
+    new = LaserRenderer(terrain, conditions, seed=5)
+    old = LaserRenderer(terrain, conditions, seed=5)
+    drawn = 0
+    for _ in range(25):
+        sim.advance(0.5, 0.3, 10)
+        geometry = new._line_geometry(sim.state)
+        img, truth = new._draw(*geometry)
+        ref_img, ref_truth = reference_draw(old, *geometry)
+        assert np.array_equal(img, ref_img) and _same(truth, ref_truth)
+        drawn += int(np.isfinite(truth).sum())
+    assert drawn > 1000
+    assert new._rng.bit_generator.state == old._rng.bit_generator.state
