@@ -93,6 +93,7 @@ CORE_MODULES = [
     "rcs.daemon.demo_report",
     "common.jit",
     "vehicle.kernels",
+    "sim.kernels",
 ]
 FORBIDDEN = ["asyncio", "socket", "serial", "cv2", "evdev", "selectors"]
 
