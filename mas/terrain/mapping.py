@@ -1,6 +1,6 @@
 """Map-writing helpers of the full mode (pure functions on the height grid and arrays).
 
-- :func:`connected_points`: drops line points no neighbouring column continues (noise spikes);
+- :func:`connected_points`: drops line points not in a piece of line three points long (noise);
 - :func:`bridge_points`: the strip a line swept since the last cycle, interpolated;
 - :func:`anchored_height`: the vehicle's height from the sensed cells under its tracks;
 - :func:`blind_zone_cells`: body (x, y) of the ground between the tracks and the line;
@@ -34,22 +34,35 @@ LINE_NEIGHBOUR_GAP_M = 0.05  # ... and this close in 3-D (columns ~3 mm apart at
 
 
 def connected_points(pts: FloatArray, valid: BoolArray) -> BoolArray:
-    """``valid`` less the points no column within LINE_NEIGHBOUR_COLUMNS continues within
-    LINE_NEIGHBOUR_GAP_M. The laser line is continuous across columns; a lone detection is a
-    noise spike passing the contrast test (the dark vignetted image corners, where the line
-    is absent), which triangulates to a point 10-15 cm above the ground nearer the vehicle.
-    Written as MEASURED it would hold a track up on a false rock. A real line end keeps its
-    neighbours; a line one column long is lost (unknown, the safe side)."""
+    """``valid`` less the points that do not belong to a piece of line at least three points
+    long, where consecutive points of a piece lie at most LINE_NEIGHBOUR_COLUMNS columns and
+    LINE_NEIGHBOUR_GAP_M apart. The laser line is continuous across columns; a lone detection,
+    or two of them side by side, is noise passing the contrast test (the dark vignetted image
+    corners, where the line is absent; a camera's fixed-pattern noise repeats the same pair
+    frame after frame), which triangulates to a point 10-25 cm above the ground nearer the
+    vehicle. Written as MEASURED it would hold a track up on a false rock. A real line end
+    keeps its neighbours; a piece of line shorter than three points is lost (unknown, the
+    safe side).
+
+    A point is in a piece of three or more exactly when it has two neighbours, or its one
+    neighbour has two (a piece of two is the only connected set where neither holds)."""
     n = pts.shape[0]
-    kept = np.zeros(n, dtype=bool)
     gap2 = LINE_NEIGHBOUR_GAP_M * LINE_NEIGHBOUR_GAP_M
+    links: list[tuple[int, BoolArray]] = []
+    degree = np.zeros(n, dtype=np.int64)
     for k in range(1, min(LINE_NEIGHBOUR_COLUMNS, n - 1) + 1):
         d = pts[k:] - pts[:-k]
         near = (d * d).sum(axis=1) < gap2  # NaN compares False
         near &= valid[k:]
         near &= valid[:-k]
-        kept[k:] |= near
-        kept[:-k] |= near
+        degree[k:] += near
+        degree[:-k] += near
+        links.append((k, near))
+    core = degree >= 2
+    kept = core.copy()
+    for k, near in links:
+        kept[k:] |= near & core[:-k]
+        kept[:-k] |= near & core[k:]
     kept &= valid
     return kept
 

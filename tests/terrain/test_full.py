@@ -168,3 +168,26 @@ def test_connected_points_keeps_the_line_and_drops_lone_spikes():
     kept = connected_points(pts, valid)
     assert not kept[20] and not kept[35]
     assert kept[:20].all() and kept[21:30].all() and kept[38:].all()
+
+
+def test_connected_points_drops_a_pair_of_spikes_and_keeps_sparse_line_pieces():
+    """Two detections side by side (two columns apart, 2 cm from each other) where the line is
+    absent are noise, not a line: dropped (hazardous-1-084: a camera's fixed-pattern pair
+    triangulated 15-25 cm above the ground under a track and propped up the predicted roll
+    over a no-go side slope). A dim line seen in every other column (pieces of three or more)
+    is kept, ends included."""
+    from mas.terrain.mapping import connected_points
+
+    n = 60
+    pts = np.full((n, 3), np.nan)
+    pts[10] = (0.68, 0.21, 0.15)  # the pair: no third point continues it
+    pts[12] = (0.66, 0.20, 0.15)
+    y = np.linspace(0.0, -0.3, 20)
+    for i in range(30, 50, 2):  # a dim line: every other column, 3 cm apart
+        pts[i] = (1.05, y[i - 30], 0.0)
+    pts[55] = (1.05, -0.35, 0.0)  # a lone point
+    valid = np.isfinite(pts[:, 0])
+    kept = connected_points(pts, valid)
+    assert not kept[10] and not kept[12] and not kept[55]
+    assert kept[30:50:2].all()
+    assert int(kept.sum()) == 10
