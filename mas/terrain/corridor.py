@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from mas.terrain.grid import FILLED, HeightGrid
+from mas.terrain.grid import ASSUMED_MIN, CREPT, HeightGrid
 from vehicle.pose import RestingPose, RestingSolver
 
 FloatArray = NDArray[np.float64]
@@ -52,7 +52,8 @@ class CorridorPoses:
     yaw_rad: FloatArray
     roll_rad: FloatArray  # NaN where unknown
     pitch_rad: FloatArray
-    filled: BoolArray  # over a tenth of the cells under the tracks are assumed (FILLED)
+    filled: BoolArray  # over a tenth of the cells under the tracks are assumed (FILLED, CREPT)
+    crept: BoolArray  # over a tenth are the creep's (CREPT): known only thanks to the creep
 
     @property
     def known(self) -> BoolArray:
@@ -124,7 +125,7 @@ class PoseEvaluator:
         py = self._to_y @ cs
         py += y_m
         z, src = grid.at(grid.index(px, py))
-        assumed = src == FILLED
+        assumed = src >= ASSUMED_MIN
         shape = (self._w, 2 * self._n, -1)
         # (2 tracks, n, window, P) -> highest read per window (NaN only if none). Sensed cells
         # first: an assumed cell counts only where its window has nothing sensed, so the
@@ -136,11 +137,13 @@ class PoseEvaluator:
         roll, pitch = self._rest(heights)
         # FILLED when assumed cells carry a real share of the pose (a few isolated filled
         # holes in sensed ground do not)
+        share = _FILLED_SHARE * src.shape[0]
         if assumed.any():
-            filled = assumed.sum(axis=0) > _FILLED_SHARE * src.shape[0]
+            filled = assumed.sum(axis=0) > share
+            crept = (src == CREPT).sum(axis=0) > share
         else:
-            filled = np.zeros(x_m.shape, bool)
-        return CorridorPoses(h_m, x_m, y_m, yaw_rad, roll, pitch, filled)
+            filled = crept = np.zeros(x_m.shape, bool)
+        return CorridorPoses(h_m, x_m, y_m, yaw_rad, roll, pitch, filled, crept)
 
     def _rest(self, heights: FloatArray) -> tuple[FloatArray, FloatArray]:
         """(roll, pitch) per pose. On twisted ground a pose balances on two diagonal contacts

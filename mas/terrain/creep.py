@@ -43,7 +43,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mas.terrain.corridor import arc_poses
-from mas.terrain.grid import BRIDGED, MEASURED, HeightGrid
+from mas.terrain.grid import BRIDGED, CREPT, MEASURED, HeightGrid
 
 FloatArray = NDArray[np.float64]
 
@@ -172,7 +172,7 @@ class CreepPlanner:
         self, grid: HeightGrid, pose: tuple[float, float, float, float], kappa: float, f: Frontier
     ) -> None:
         """Never-sensed cells of each short gap take the straight line between the sensed
-        ground on either side of it (FILLED)."""
+        ground on either side of it (assumed: CREPT)."""
         x, y, yaw, _ = pose
         px, py, nx, ny, _ = self._tracks(x, y, yaw, kappa)
         for side, g in zip((1.0, -1.0), f.gaps, strict=True):
@@ -188,7 +188,9 @@ class CreepPlanner:
             z = z_end[0] + t * (z_end[1] - z_end[0])
             xs = [px[k] + (off + lat) * nx[k] for lat in self._lat]
             ys = [py[k] + (off + lat) * ny[k] for lat in self._lat]
-            grid.write_filled(grid.index(np.concatenate(xs), np.concatenate(ys)), np.tile(z, 3))
+            grid.write_filled(
+                grid.index(np.concatenate(xs), np.concatenate(ys)), np.tile(z, 3), CREPT
+            )
 
     def fill(
         self,
@@ -199,7 +201,7 @@ class CreepPlanner:
         upto_m: float,
     ) -> None:
         """Never-sensed cells under both tracks up to path distance ``upto_m`` from the centre
-        take the current contact plane (FILLED)."""
+        take the current contact plane (assumed: CREPT)."""
         x, y, yaw, z = pose
         px, py, nx, ny, _ = self._tracks(x, y, yaw, kappa)
         keep = self.h <= upto_m
@@ -218,7 +220,7 @@ class CreepPlanner:
         fx = np.concatenate(xs)
         fy = np.concatenate(ys)
         fz = z - (n[0] * (fx - x) + n[1] * (fy - y)) / n[2]
-        grid.write_filled(grid.index(fx, fy), fz)
+        grid.write_filled(grid.index(fx, fy), fz, CREPT)
 
 
 def creep_reach_m(track_length_m: float, max_ahead_m: float) -> float:

@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 from mas.terrain.config import TerrainConfig
 from mas.terrain.corridor import CorridorPoses, PoseEvaluator, arc_poses, path_distances
 from mas.terrain.creep import CreepPlanner, creep_reach_m
-from mas.terrain.grid import HeightGrid, IntArray
+from mas.terrain.grid import CREPT, HeightGrid, IntArray
 from mas.terrain.health import SensorHealth
 from mas.terrain.mapping import (
     ANCHOR_MAX_JUMP_M,
@@ -47,6 +47,10 @@ BoolArray = NDArray[np.bool_]
 
 
 _TURNED_RAD = math.radians(10.0)  # turned in place this far: the blind zone is new ground
+# the vehicle on creep-assumed ground, its measured attitude this far from the map's pose
+# there: the assumption is refuted (pose errors on sensed ground stay under ~3 degrees)
+CREEP_REFUTE_RAD = math.radians(4.0)
+_REFUTE_BACK_M = 0.2  # after a refutation the creep waits until the vehicle backed off this far
 
 
 @dataclass(frozen=True)
@@ -74,6 +78,7 @@ class FullStats:
     recentres: int = 0
     anchored: int = 0  # cycles whose height came from the map
     bridged_points: int = 0
+    creep_refuted: int = 0  # cycles whose measured attitude refuted the creep's assumption
     last_status: str = field(default="UNKNOWN")
 
 
@@ -120,6 +125,8 @@ class FullTerrainModel:
             creep_reach_m(vehicle.track_length_m, c.max_ahead_m),
         )
         self._creep_h = 0.0  # poses to evaluate this far ahead for the creep (0: not creeping)
+        self._s_m = 0.0  # odometry path length driven (signed)
+        self._refuted: tuple[float, float] | None = None  # (path length, yaw) of a refutation
         reach = self.grid.reach_m
         self._r2 = reach * reach  # line points beyond the window are not kept
         # joined columns: about 0.7 cell apart for a 1.2 m wide line of this many points
@@ -221,6 +228,9 @@ class FullTerrainModel:
             and self._plan_creep(r_wb, kappa, v_mps)
         )
         poses = self._evaluate(kappa)
+        if att is not None and self._creep_refuted(att, poses):
+            poses = self._evaluate(kappa)
+            creeping = False
         pitch_now = att[1] if att is not None else 0.0
         na = poses.h_m.size - 1 - self._h_behind.size
         known = poses.known
@@ -248,8 +258,11 @@ class FullTerrainModel:
                 reach_behind_m=behind_d,
             )
         status = self._status(now, camera, inclinometer, att, ahead_d)
-        if creeping and status == TerrainStatus.OK:
-            status = TerrainStatus.UNKNOWN  # known only thanks to the creep: crawl
+        if status == TerrainStatus.OK and (creeping or _creep_in_reach(dist, poses, na, ahead_d)):
+            # known only thanks to the creep: crawl, and go on crawling while the reachable
+            # corridor rests on what it assumed (it is no measurement, however far it lets
+            # the vehicle see): at speed the CG would leave the sensed ground it relies on
+            status = TerrainStatus.UNKNOWN
         return self._finish(TerrainPrediction(status, samples, ahead_d, sensed_d, behind_d))
 
     @property
@@ -287,6 +300,7 @@ class FullTerrainModel:
             ds = 0.5 * (self._last_v + v) * dt
             dyaw = 0.5 * (self._last_w + w) * dt
             pitch = (att or self._att or (0.0, 0.0))[1]
+            self._s_m += ds
             dh = ds * math.cos(pitch)
             heading = self.yaw_rad + 0.5 * dyaw
             self.x_m += dh * math.cos(heading)
@@ -414,7 +428,7 @@ class FullTerrainModel:
         """The creep (mas.terrain.creep): True when it fills this cycle."""
         self._creep_h = 0.0
         c = self.cfg
-        if not c.creep or abs(v) > c.creep_speed_mps:
+        if not c.creep or abs(v) > c.creep_speed_mps or self._creep_blocked():
             return False
         half = self.p.track_length_m / 2.0
         f = self._creep.ground_end(self.grid, self.x_m, self.y_m, self.yaw_rad, kappa)
@@ -433,6 +447,35 @@ class FullTerrainModel:
             return False
         self._creep.fill(self.grid, self.pose, r_wb, kappa, cg_end + half)
         self._creep_h = cg_end
+        return True
+
+    def _creep_refuted(self, att: tuple[float, float], poses: CorridorPoses) -> bool:
+        """The inclinometer against the creep's assumption: the vehicle stands on ground the
+        creep assumed, and the attitude the map gives it there differs from the measured one by
+        more than CREEP_REFUTE_RAD. Then the assumption was wrong (the creep holds only if the
+        vehicle rests as it did, whatever is beyond): every CREPT cell is forgotten, so the
+        corridor ends at the sensed ground and the supervisor stops, and the creep stays off
+        until the vehicle has backed off or turned (``_creep_blocked``). A side slope whose
+        downhill ground the line never showed rolled the robot over at a crawl this way."""
+        if not poses.crept[0]:
+            return False
+        err = max(abs(float(poses.roll_rad[0]) - att[0]), abs(float(poses.pitch_rad[0]) - att[1]))
+        if not err > CREEP_REFUTE_RAD:  # NaN (unknown under the vehicle): no evidence either way
+            return False
+        self.grid.forget(CREPT)
+        self._refuted = (self._s_m, self.yaw_rad)
+        self.stats.creep_refuted += 1
+        return True
+
+    def _creep_blocked(self) -> bool:
+        """After a refutation, no creep until the vehicle has backed off or turned."""
+        if self._refuted is None:
+            return False
+        s0, yaw0 = self._refuted
+        moved_back = self._s_m < s0 - _REFUTE_BACK_M
+        if moved_back or abs(math.remainder(self.yaw_rad - yaw0, math.tau)) > _TURNED_RAD:
+            self._refuted = None
+            return False
         return True
 
     def _curvature(self, v: float, w: float, commanded: float | None) -> float:
@@ -491,6 +534,16 @@ class FullTerrainModel:
         if ahead_m <= 0:
             return TerrainStatus.UNKNOWN
         return TerrainStatus.OK
+
+
+def _creep_in_reach(dist: FloatArray, poses: CorridorPoses, na: int, ahead_m: float) -> bool:
+    """True when a known pose ahead, within the contiguously known reach, rests on ground the
+    creep assumed (CREPT)."""
+    crept = poses.crept[1 : 1 + na]
+    if not crept.any():
+        return False
+    near = dist[1 : 1 + na] <= ahead_m + 1e-9
+    return bool(np.any(crept & near & poses.known[1 : 1 + na]))
 
 
 _MAX_POSE_GAP = 3  # unknown poses in a row between known ones that do not end the known reach

@@ -10,6 +10,8 @@ height came from:
     MEASURED  a laser point landed in it (newest cycle wins; the highest point within a cycle)
     BRIDGED   interpolated between consecutive line points (never over a MEASURED cell)
     FILLED    assumed from the current attitude (blind zone, footprint); only into UNKNOWN cells
+    CREPT     assumed by the creep at a sensing frontier or over a short gap (mas.terrain.creep):
+              like FILLED, but while the corridor rests on it the status stays UNKNOWN (crawl)
 """
 
 from __future__ import annotations
@@ -26,6 +28,8 @@ UNKNOWN = 0
 MEASURED = 1
 BRIDGED = 2
 FILLED = 3
+CREPT = 4
+ASSUMED_MIN = FILLED  # sources >= this are assumed, never sensed
 
 
 class HeightGrid:
@@ -136,11 +140,17 @@ class HeightGrid:
         np.maximum.at(self._flat_h, idx, z_m)
         self._flat_s[idx] = source
 
-    def write_filled(self, idx: IntArray, z_m: FloatArray) -> None:
-        """Assumed heights: only into cells never sensed."""
+    def write_filled(self, idx: IntArray, z_m: FloatArray, source: int = FILLED) -> None:
+        """Assumed heights (``source`` FILLED or CREPT): only into cells never sensed."""
         free = self._flat_s[idx] == UNKNOWN
         self._flat_h[idx[free]] = z_m[free]
-        self._flat_s[idx[free]] = FILLED
+        self._flat_s[idx[free]] = source
+
+    def forget(self, source: int) -> None:
+        """Every cell of ``source`` becomes unknown again (an assumption found wrong)."""
+        drop = self.source == source
+        self.heights[drop] = np.nan
+        self.source[drop] = UNKNOWN
 
     def known_fraction(self) -> float:
         inner = self.source[1:-1, 1:-1]

@@ -5,7 +5,7 @@ import pytest
 from numpy.typing import NDArray
 
 from mas.terrain.creep import CreepPlanner
-from mas.terrain.grid import FILLED, MEASURED, UNKNOWN, HeightGrid
+from mas.terrain.grid import CREPT, MEASURED, UNKNOWN, HeightGrid
 
 CELL = 0.02
 HW = 0.24  # half the distance between the track centre lines
@@ -60,7 +60,7 @@ def test_end_of_the_sensed_ground_is_a_frontier():
 
 def test_short_gap_is_spanned_by_the_line_between_its_sides():
     """A 0.2 m gap under one track (shorter than half the track) is spanned: its cells take the
-    straight line between the sensed ground either side (FILLED); the other track is untouched."""
+    straight line between the sensed ground either side (CREPT); the other track is untouched."""
     g = sensed_grid(2.0, gap=(0.5, 0.7))
     p = planner()
     f = p.ground_end(g, 0.0, 0.0, 0.0, 0.0)
@@ -68,7 +68,7 @@ def test_short_gap_is_spanned_by_the_line_between_its_sides():
     assert f.gaps[1] is None and f.gaps[0] is not None and f.gaps[0].resume is not None
     p.span(g, POSE, 0.0, f)
     x, z, src = left_track(g, 0.52, 0.68)
-    assert np.all(src == FILLED)
+    assert np.all(src == CREPT)
     assert z == pytest.approx(slope(x), abs=0.01)  # the chord of a plane is the plane
     _, right = g.sample(x, np.full(x.shape, -HW))
     assert np.all(right == MEASURED)
@@ -94,7 +94,7 @@ def test_a_frontier_on_one_track_wins_over_a_short_gap_on_the_other():
     assert f.kind == "frontier" and f.end_m == pytest.approx(0.4, abs=0.03)
     p.span(g, POSE, 0.0, f)
     _, _, src = left_track(g, 0.42, 0.58)
-    assert np.all(src == FILLED)
+    assert np.all(src == CREPT)
 
 
 def _r_wb_on(slope_x: float) -> NDArray[np.float64]:
