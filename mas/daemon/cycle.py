@@ -119,9 +119,14 @@ class SensingCycle:
         if self.budget.active:
             extra |= FaultFlag.TIMING_BUDGET
         core.extra_faults = extra
-        sent = asyncio.get_running_loop().time()
+        loop = asyncio.get_running_loop()
+        sent = loop.time()
         core.publish(sent)
+        built = loop.time()
         self.udp.flush(sent)
+        trace = self.udp.trace
+        if trace is not None and core.last_telemetry is not None:
+            trace.add("mas_tx", core.last_telemetry.cycle, now, sent, built, loop.time())
         self.compute_ms.add((sent - now) * 1e3)
         self.last_cycle_s = now
         self._timing()

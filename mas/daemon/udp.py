@@ -21,6 +21,7 @@ from typing import cast
 import structlog
 
 from mas.core import MasCore
+from protocol import legtrace
 from protocol.events import Address
 from protocol.link import LinkState
 from protocol.udp import LinkSocketError
@@ -42,6 +43,7 @@ class MasLinkAdapter(asyncio.DatagramProtocol):
         self.dropped_out = 0
         self.socket_errors = 0
         self.internal_errors = 0
+        self.trace = legtrace.from_env("mas")
 
     # --- asyncio callbacks -------------------------------------------------------------------
 
@@ -54,12 +56,20 @@ class MasLinkAdapter(asyncio.DatagramProtocol):
             self.dropped_in += 1
             return
         now = self._now()
+        trace = self.trace
+        kernel = None
+        if trace is not None and self._transport is not None:
+            kernel = trace.kernel_rx_s(self._transport.get_extra_info("socket"))
+        answers = self.core.stats.response_ms  # grows by one when a packet's answer arrives
+        answered = len(answers)
         try:
             self.core.receive_datagram(data, addr, now)
         except Exception:  # the link never raises on input; this guards the contract anyway
             self.internal_errors += 1
             log.exception("link receive failed", peer=str(addr))
         self.flush(now)
+        if trace is not None and len(answers) > answered:
+            trace.add("mas_rx", -1, kernel, now, answers[-1])
 
     def error_received(self, exc: Exception) -> None:
         # e.g. ICMP port unreachable after the RCS went away: the link times out by itself

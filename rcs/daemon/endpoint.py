@@ -16,6 +16,7 @@ from typing import cast
 
 import structlog
 
+from protocol import legtrace
 from protocol.events import Address
 from protocol.udp import LinkSocketError
 from rcs.core import RcsCore
@@ -45,6 +46,8 @@ class RcsEndpoint(asyncio.DatagramProtocol):
         self.socket_errors = 0
         self.internal_errors = 0
         self.closed = False
+        self.trace = legtrace.from_env("rcs")
+        self._t_called: float | None = None
 
     # --- asyncio callbacks ----------------------------------------------------------------------
 
@@ -54,7 +57,19 @@ class RcsEndpoint(asyncio.DatagramProtocol):
 
     def datagram_received(self, data: bytes, addr: Address) -> None:
         now = self.now()
+        trace = self.trace
+        if trace is None:
+            self._guarded(lambda: self.core.receive_datagram(data, addr, now), now)
+            return
+        before = self.core.stats.telemetry_received
+        kernel = None
+        if self._transport is not None:
+            kernel = trace.kernel_rx_s(self._transport.get_extra_info("socket"))
         self._guarded(lambda: self.core.receive_datagram(data, addr, now), now)
+        rx = self.core.latest
+        if rx is not None and self.core.stats.telemetry_received > before:
+            t = rx.telemetry
+            trace.add("rcs_rx", t.cycle, t.mas_time_s, kernel, now, self._t_called, self.now())
 
     def error_received(self, exc: Exception) -> None:
         # ICMP port unreachable while the MAS is down: normal, the link times out by itself
@@ -91,6 +106,8 @@ class RcsEndpoint(asyncio.DatagramProtocol):
             if self._before is not None:
                 self._before(now)
             call()
+            if self.trace is not None:
+                self._t_called = self.now()
             if self._after is not None:
                 self._after(now)
         except Exception:  # a bug must not stop the command stream; the MAS watchdog is the net
