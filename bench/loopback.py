@@ -7,12 +7,13 @@ controller on ptys and sends a terrain packet every cycle; the RCS process runs 
 commands every T_s/2. The operator script weaves gently along a flat strip at 0.5 m/s. From
 the MAS's report:
 
-- ``rtt_ms``: terrain packet sent -> the first command answering it (its ``terrain_cycle``)
-  received by the MAS (``response_ms``: network both ways, the RCS's decode, supervisor and
-  encode, and both event loops' wake-ups);
+- ``rtt_ms``: terrain packet sent (the MAS's ``sendto`` returned) -> the first command
+  answering it (its ``terrain_cycle``) received by the MAS's ``datagram_received``
+  (``response_ms``: the kernel both ways, the RCS's wake-up, verify + decode, supervisor and
+  encode, and the MAS loop's wake-up; ``python -m bench.loopback_legs`` splits it into legs);
 - ``lateness_ms``: cycle wake-up - deadline (``lateness_ms``);
 - ``compute_ms``: cycle wake-up -> packet sent (``cycle_compute_ms``: sensors read, laser line,
-  triangulation, both terrain models, the envelope, encode and send);
+  triangulation, both terrain models, the envelope, encode, HMAC and ``sendto``);
 - ``link_rtt_ms``: the link's own round trip (echo, minus the peer's hold time);
 - ``load_avg``: the 1-minute load average before and after (the machine is shared),
   ``steal_pct``: the share of CPU time the host took from this virtual machine meanwhile, and

@@ -304,6 +304,12 @@ class MasCore:
                 del self._published[next(iter(self._published))]
         return seq
 
+    def packet_left(self, now: float) -> None:
+        """The last published packet left at ``now`` (its ``sendto`` returned): the response
+        time of its answer counts from there, not from before it was encoded."""
+        if self._cycle in self._published:
+            self._published[self._cycle] = now
+
     @property
     def unsafe(self) -> bool:
         """The envelope is off (`mas run --unsafe`): the daemon warns every cycle."""

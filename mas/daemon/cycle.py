@@ -120,13 +120,17 @@ class SensingCycle:
             extra |= FaultFlag.TIMING_BUDGET
         core.extra_faults = extra
         loop = asyncio.get_running_loop()
-        sent = loop.time()
-        core.publish(sent)
+        stamped = loop.time()  # the packet's mas_time_s and the end of its T_a
+        core.publish(stamped)
         built = loop.time()
-        self.udp.flush(sent)
+        self.udp.flush(stamped)
+        # the answer's response time (and this cycle's compute) count from the moment the
+        # packet has left: its encode, HMAC and sendto are the MAS's compute, not the link's
+        sent = loop.time()
+        core.packet_left(sent)
         trace = self.udp.trace
         if trace is not None and core.last_telemetry is not None:
-            trace.add("mas_tx", core.last_telemetry.cycle, now, sent, built, loop.time())
+            trace.add("mas_tx", core.last_telemetry.cycle, now, stamped, built, sent)
         self.compute_ms.add((sent - now) * 1e3)
         self.last_cycle_s = now
         self._timing()
