@@ -207,6 +207,7 @@ class MasDaemon:
             raise UsageError(f"[motors]: {e}") from None
         geometry = cfg.motors.geometry(cfg.vehicle.track_width_m)
         self.motors = MotorLoop(core, self.driver, geometry, cfg.watchdog.motor_period_s)
+        self.udp.on_answer = self.motors.kick  # the answer to a terrain packet goes out at once
         t0 = loop.time()
         self._t_ready = t0
         self.sensors = SensorHub(

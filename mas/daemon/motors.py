@@ -11,7 +11,10 @@ there, from the last accepted command to the first decreasing command written af
 which latches a local fault; the driver never reconnects by itself.
 
 Deadlines are absolute (start + i * period, no drift); a late tick integrates the real elapsed
-time (bounded), so a hiccup never makes the ramp jump.
+time (bounded), so a hiccup never makes the ramp jump. The command that answers a terrain
+packet does not wait for the next deadline: the UDP adapter calls :meth:`MotorLoop.kick` when
+it arrives, the tick runs at once and the schedule follows the answers (one exchange per
+answer, as before one per period); without answers it ticks every period again.
 """
 
 from __future__ import annotations
@@ -28,6 +31,16 @@ from mas.motors.base import MotorDriver, MotorState
 from mas.motors.kinematics import DriveGeometry
 
 log = structlog.get_logger(__name__)
+
+# After a kicked tick the next scheduled one waits this fraction of a period longer: the next
+# answer normally comes first (answers jitter by a millisecond or two), and without answers
+# the schedule returns to one tick per period after one longer gap.
+KICK_GRACE = 0.25
+
+
+def _wake_up(fut: asyncio.Future[None]) -> None:
+    if not fut.done():
+        fut.set_result(None)
 
 
 @dataclass(frozen=True)
@@ -62,6 +75,8 @@ class MotorLoop:
         self.last_trip_ref_s: float | None = None  # that time, for the last trip timed
         self._stopping = asyncio.Event()
         self._last_t: float | None = None
+        self._kicked = False
+        self._wake: asyncio.Future[None] | None = None
         driver.add_command_listener(self._on_command)
 
     # --- the port side -----------------------------------------------------------------------
@@ -110,23 +125,48 @@ class MotorLoop:
                 self.readback = Readback(mv, mw, asyncio.get_running_loop().time())
 
     async def run(self, start_s: float) -> None:
-        """Tick at start + i * period until :meth:`stop`."""
+        """Tick at start + i * period until :meth:`stop`; a :meth:`kick` ticks at once and moves
+        the schedule to follow it."""
         loop = asyncio.get_running_loop()
-        i = 0
+        next_t = start_s
         while not self._stopping.is_set():
-            deadline = start_s + i * self.period_s
             now = loop.time()
-            if now < deadline:
-                await asyncio.sleep(deadline - now)
+            if now < next_t and not self._kicked:
+                await self._sleep_until(loop, next_t)
                 if self._stopping.is_set():
                     return
-            elif now > deadline + self.period_s:
-                i = math.floor((now - start_s) / self.period_s)  # skip, never burst
-            await self.tick(loop.time())
-            i += 1
+            kicked, self._kicked = self._kicked, False
+            t = loop.time()
+            await self.tick(t)
+            if kicked:
+                # phase-locked to the answers: the next one is due about a period from now; the
+                # grace keeps its jitter from adding a scheduled tick just before it
+                next_t = t + self.period_s * (1.0 + KICK_GRACE)
+            else:
+                next_t += self.period_s
+                if t > next_t:
+                    next_t = t + self.period_s  # held up: skip, never burst
+
+    async def _sleep_until(self, loop: asyncio.AbstractEventLoop, when: float) -> None:
+        wake = self._wake = loop.create_future()
+        timer = loop.call_at(when, _wake_up, wake)
+        try:
+            await wake
+        finally:
+            timer.cancel()
+            self._wake = None
+
+    def kick(self) -> None:
+        """A command answering a terrain packet was just accepted: send it to the motors now
+        rather than at the next scheduled tick (up to a motor period later)."""
+        self._kicked = True
+        if self._wake is not None:
+            _wake_up(self._wake)
 
     def stop(self) -> None:
         self._stopping.set()
+        if self._wake is not None:
+            _wake_up(self._wake)
 
     async def zero(self, timeout_s: float = 0.5) -> bool:
         """Command zero and wait for the controller's acknowledgement (best effort)."""

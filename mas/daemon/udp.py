@@ -44,6 +44,8 @@ class MasLinkAdapter(asyncio.DatagramProtocol):
         self.socket_errors = 0
         self.internal_errors = 0
         self.trace = legtrace.from_env("mas")
+        # called when the first command answering a terrain packet arrived (the motor kick)
+        self.on_answer: Callable[[], None] | None = None
 
     # --- asyncio callbacks -------------------------------------------------------------------
 
@@ -68,8 +70,11 @@ class MasLinkAdapter(asyncio.DatagramProtocol):
             self.internal_errors += 1
             log.exception("link receive failed", peer=str(addr))
         self.flush(now)
-        if trace is not None and len(answers) > answered:
-            trace.add("mas_rx", -1, kernel, now, answers[-1])
+        if len(answers) > answered:
+            if self.on_answer is not None:
+                self.on_answer()
+            if trace is not None:
+                trace.add("mas_rx", -1, kernel, now, answers[-1])
 
     def error_received(self, exc: Exception) -> None:
         # e.g. ICMP port unreachable after the RCS went away: the link times out by itself
