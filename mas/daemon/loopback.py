@@ -160,13 +160,18 @@ class Loopback:
     # --- the world in real time ----------------------------------------------------------------
 
     async def run(self, t0: float) -> None:
-        """Advance the world on the loop clock until it ends (turnover, off-map) or is cancelled."""
+        """Advance the world on the loop clock until it ends (turnover, off-map) or is cancelled.
+
+        The steps run half a period after the sensing cycle's deadlines (which are at t0 +
+        k * T_s): the physics a real robot does not compute stays out of the few milliseconds
+        in which the cycle computes, its packet is answered and the answer goes to the motors.
+        The world is driven to the loop clock whatever the phase."""
         loop = asyncio.get_running_loop()
         self._t0 = t0
         i = 0
         while not self.world.ended:
             i += 1
-            delay = t0 + i * self.period_s - loop.time()
+            delay = t0 + (i - 0.5) * self.period_s - loop.time()
             if delay > 0:
                 await asyncio.sleep(delay)
             self.advance(loop.time())
