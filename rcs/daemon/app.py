@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import gc
 import os
 import time
 from collections.abc import Callable
@@ -97,6 +98,7 @@ class RcsRun:
         self._closing = False
         self._last_rx: Received | None = None
         self._prev_decision: Decision | None = None
+        self._pending: list[Decision] = []  # decisions whose bookkeeping waits for the send
         self._log = log.bind(peer=self.peer_text, mode=self.core.mode.value)
         if recorder is not None:
             p = cfg.vehicle
@@ -120,6 +122,10 @@ class RcsRun:
         self.core.set_intent(intent)  # the core holds zero until the robot is enabled
 
     def _after(self, now: float) -> None:
+        """After the call's datagrams left: the decisions' bookkeeping, then the run's start."""
+        pending, self._pending = self._pending, []
+        for d in pending:
+            self._account(d)
         if self.started_s is None and self.core.link.state is LinkState.ESTABLISHED:
             self.started_s = now
             self.accounting = RunAccounting(now)
@@ -127,6 +133,11 @@ class RcsRun:
             self._log.info("run_started", after_s=round(now - (self.opened_s or now), 3))
 
     def _on_decision(self, d: Decision) -> None:
+        # called inside the core's step, before its command is encoded and sent: keep it to a
+        # list append, and do the rest in _after (haptics, accounting, logs, status, recording)
+        self._pending.append(d)
+
+    def _account(self, d: Decision) -> None:
         core = self.core
         self.haptics.apply(d)
         if self.accounting is not None and not self._closing:
@@ -204,6 +215,10 @@ class RcsRun:
         if self.notifier is not None:
             self.notifier.ready(f"connecting to {self.peer_text}")
         input_task = asyncio.ensure_future(self.operator.run(stop))
+        # everything built so far lives until exit: out of the collector's way, so a full
+        # collection while driving scans only what the run allocates (as the MAS does)
+        gc.collect()
+        gc.freeze()
         end_reason = "stopped"
         try:
             while not stop.is_set():

@@ -4,7 +4,8 @@ It feeds received datagrams and ``loop.time()`` to the core, sends what the core
 (``core.link.datagrams_to_send``) on a connected UDP socket, and keeps one ``loop.call_at``
 timer armed at ``core.get_timer()`` (link timers and the command stream every T_s/2). Before
 every core call it runs ``before(now)``, which sets the operator's intent for that instant, so
-each decision uses the input as it is at that moment. Nothing from the network, and no bug in a
+each decision uses the input as it is at that moment; ``after(now)`` runs once the call's
+datagrams are sent (the command answering a terrain packet waits for nothing else). Nothing from the network, and no bug in a
 hook, escapes into the event loop: errors are counted and logged, and the timer is re-armed.
 """
 
@@ -106,14 +107,18 @@ class RcsEndpoint(asyncio.DatagramProtocol):
             if self._before is not None:
                 self._before(now)
             call()
-            if self.trace is not None:
-                self._t_called = self.now()
-            if self._after is not None:
-                self._after(now)
         except Exception:  # a bug must not stop the command stream; the MAS watchdog is the net
             self.internal_errors += 1
             log.exception("rcs_core_call_failed")
-        self._pump(now)
+        if self.trace is not None:
+            self._t_called = self.now()
+        self._pump(now)  # the command leaves first: what `after` does can wait
+        if self._after is not None:
+            try:
+                self._after(now)
+            except Exception:
+                self.internal_errors += 1
+                log.exception("rcs_core_call_failed")
 
     def _on_timer(self) -> None:
         self._timer = None

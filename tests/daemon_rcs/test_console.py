@@ -54,6 +54,7 @@ def driven_run(**packet: object) -> tuple[RcsRun, MemoryMas]:
     for _ in range(4):
         run._before(mas.t + 0.1)
         mas.packet(terrain=SLOPE, v_mps=0.3, **packet)  # type: ignore[arg-type]
+        run._after(mas.t)  # as the endpoint does once the answer is sent: the bookkeeping
     run.refresh(mas.t)
     return run, mas
 
