@@ -129,6 +129,11 @@ async def _traced(cycles: int, rt_priority: int) -> dict[str, Any]:
             "steal_pct",
             "cpu_pressure_pct",
             "rt_priority",
+            "ta_ms_p99",
+            "deadline_misses",
+            "loop_stalls",
+            "local_faults",
+            "distance_m",
         )
     }
     return out

@@ -27,6 +27,7 @@ import asyncio
 import contextlib
 import math
 import tempfile
+import time
 from collections import deque
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -49,6 +50,9 @@ from sim.world import SimWorld
 log = structlog.get_logger(__name__)
 
 IMU_RATE_HZ = 100.0  # the 3DM-GX1's continuous output rate used here
+# the simulated camera exposes this long before each cycle deadline: rendering takes 1.5-2 ms,
+# and the frame must be ready before the scheduler starts spinning (2 ms before the deadline)
+EXPOSURE_LEAD_S = 0.006
 STANDSTILL_MPS = 1e-3
 
 
@@ -83,6 +87,7 @@ class Loopback:
         self.stops: list[StopRecord] = []
         self.drive_calls = 0
         self.renderer: RenderProcess | None = None
+        self._exposure_period_s: float | None = None  # the camera's frames follow the cycle
         self._render_failure_logged = False
 
     # --- set-up --------------------------------------------------------------------------------
@@ -116,6 +121,8 @@ class Loopback:
         self._geometry = motors.geometry(self.scenario.vehicle.track_width_m)
         r = self.scenario.render
         fps = max(cfg.camera.fps, 1.0 / cfg.link.cycle_period_s)  # a new frame every cycle
+        if math.isclose(fps * cfg.link.cycle_period_s, 1.0):
+            self._exposure_period_s = cfg.link.cycle_period_s
         camera = replace(
             cfg.camera, backend="sim", fps=fps, width_px=r.width_px, height_px=r.height_px
         )
@@ -148,11 +155,26 @@ class Loopback:
         if self.renderer is None:  # not attached to a core (tests of the world alone)
             frame = world.camera_frame()
             return None if frame is None else frame.image
+        self._wait_for_exposure()
         image = self.renderer.render(world.state)
         if image is None and not self._render_failure_logged:
             self._render_failure_logged = True
             log.error("sim camera: renderer process failed", reason=self.renderer.failed)
         return image
+
+    def _wait_for_exposure(self) -> None:
+        """One frame per cycle, exposed EXPOSURE_LEAD_S before the cycle's deadline, as a camera
+        triggered by the robot's clock would be: the frame is fresh when the cycle reads it,
+        and the renderer's CPU time (a loopback-only load) stays out of the window in which
+        the cycle computes and its packet is answered. A free-running phase put it anywhere."""
+        t0, period = self._t0, self._exposure_period_s
+        if t0 is None or period is None:
+            return
+        now = time.monotonic()  # the event loop's clock
+        k = math.ceil((now - t0 + EXPOSURE_LEAD_S) / period - 1e-9)
+        delay = t0 + k * period - EXPOSURE_LEAD_S - now
+        if 0.0 < delay < period:
+            time.sleep(delay)
 
     def link_blocked(self) -> bool:
         return not self.world.link_up
