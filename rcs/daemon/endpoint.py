@@ -4,7 +4,8 @@ It feeds received datagrams and ``loop.time()`` to the core, sends what the core
 (``core.link.datagrams_to_send``) on a connected UDP socket, and keeps one ``loop.call_at``
 timer armed at ``core.get_timer()`` (link timers and the command stream every T_s/2). Before
 every core call it runs ``before(now)``, which sets the operator's intent for that instant, so
-each decision uses the input as it is at that moment. Nothing from the network, and no bug in a
+each decision uses the input as it is at that moment; ``after(now)`` runs once the call's
+datagrams are sent (the command answering a terrain packet waits for nothing else). Nothing from the network, and no bug in a
 hook, escapes into the event loop: errors are counted and logged, and the timer is re-armed.
 """
 
@@ -16,6 +17,7 @@ from typing import cast
 
 import structlog
 
+from protocol import legtrace
 from protocol.events import Address
 from protocol.udp import LinkSocketError
 from rcs.core import RcsCore
@@ -45,6 +47,8 @@ class RcsEndpoint(asyncio.DatagramProtocol):
         self.socket_errors = 0
         self.internal_errors = 0
         self.closed = False
+        self.trace = legtrace.from_env("rcs")
+        self._t_called: float | None = None
 
     # --- asyncio callbacks ----------------------------------------------------------------------
 
@@ -54,7 +58,19 @@ class RcsEndpoint(asyncio.DatagramProtocol):
 
     def datagram_received(self, data: bytes, addr: Address) -> None:
         now = self.now()
+        trace = self.trace
+        if trace is None:
+            self._guarded(lambda: self.core.receive_datagram(data, addr, now), now)
+            return
+        before = self.core.stats.telemetry_received
+        kernel = None
+        if self._transport is not None:
+            kernel = trace.kernel_rx_s(self._transport.get_extra_info("socket"))
         self._guarded(lambda: self.core.receive_datagram(data, addr, now), now)
+        rx = self.core.latest
+        if rx is not None and self.core.stats.telemetry_received > before:
+            t = rx.telemetry
+            trace.add("rcs_rx", t.cycle, t.mas_time_s, kernel, now, self._t_called, self.now())
 
     def error_received(self, exc: Exception) -> None:
         # ICMP port unreachable while the MAS is down: normal, the link times out by itself
@@ -91,12 +107,18 @@ class RcsEndpoint(asyncio.DatagramProtocol):
             if self._before is not None:
                 self._before(now)
             call()
-            if self._after is not None:
-                self._after(now)
         except Exception:  # a bug must not stop the command stream; the MAS watchdog is the net
             self.internal_errors += 1
             log.exception("rcs_core_call_failed")
-        self._pump(now)
+        if self.trace is not None:
+            self._t_called = self.now()
+        self._pump(now)  # the command leaves first: what `after` does can wait
+        if self._after is not None:
+            try:
+                self._after(now)
+            except Exception:
+                self.internal_errors += 1
+                log.exception("rcs_core_call_failed")
 
     def _on_timer(self) -> None:
         self._timer = None
