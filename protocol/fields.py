@@ -210,7 +210,7 @@ def _dec_terrain(raw: Any, where: str) -> TerrainPrediction:
     blob = raw[1]
     if type(blob) is not bytes or len(blob) % SAMPLE.size or len(blob) > MAX_SAMPLES * SAMPLE.size:
         raise _fail(RejectReason.MALFORMED, f"{where}.samples")
-    nflags, lsb, pi = len(_SAMPLE_FLAGS), ANGLE_LSB_RAD, ANGLE_LIMIT_RAD
+    nflags, lsb, pi, new = len(_SAMPLE_FLAGS), ANGLE_LSB_RAD, ANGLE_LIMIT_RAD, object.__new__
     samples = []
     for d_q, r_q, p_q, flags in SAMPLE.iter_unpack(blob):
         if not (-_D_Q_MAX <= d_q <= _D_Q_MAX and r_q >= -_A_Q_MAX and p_q >= -_A_Q_MAX) or (
@@ -221,14 +221,21 @@ def _dec_terrain(raw: Any, where: str) -> TerrainPrediction:
         r = r_q * lsb if -_A_Q_MAX < r_q < _A_Q_MAX else math.copysign(pi, r_q)
         p = p_q * lsb if -_A_Q_MAX < p_q < _A_Q_MAX else math.copysign(pi, p_q)
         # q / 1000.0 is exact for whole metres, unlike q * 0.001
-        samples.append(TerrainSample(d_q / 1000.0, r, p, _SAMPLE_FLAGS[flags]))
-    return TerrainPrediction(
-        status,
-        tuple(samples),
-        _dec_dist(raw[2]),
-        _dec_dist(raw[3]),
-        _dec_dist(raw[4]),
+        s = new(TerrainSample)
+        s.__dict__.update(
+            distance_m=d_q / 1000.0, roll_rad=r, pitch_rad=p, flags=_SAMPLE_FLAGS[flags]
+        )
+        samples.append(s)
+    # at most MAX_SAMPLES (the blob length check above): what TerrainPrediction's check asks
+    t = new(TerrainPrediction)
+    t.__dict__.update(
+        status=status,
+        samples=tuple(samples),
+        unknown_distance_m=_dec_dist(raw[2]),
+        sensed_distance_m=_dec_dist(raw[3]),
+        known_behind_m=_dec_dist(raw[4]),
     )
+    return t
 
 
 # ---------------------------------------------------------------- compiled fast paths
@@ -336,6 +343,13 @@ def _field_decoder(spec: WireSpec, where: str) -> Decoder:
             return raw if raw.__class__ is int and ilo <= raw <= ihi else fallback(raw)
 
         return dec_uint
+    if kind is Kind.TIME_US:
+        us_lo, us_hi = round(spec.lo * 1e6), round(spec.hi * 1e6)  # as dec_checked
+
+        def dec_time(raw: Any) -> Any:
+            return raw / 1e6 if raw.__class__ is int and us_lo <= raw <= us_hi else fallback(raw)
+
+        return dec_time
     if kind is Kind.ENUM or kind is Kind.FLAGS:
         members: dict[int, Any] = {}
         if kind is Kind.ENUM:
@@ -354,7 +368,7 @@ def _field_decoder(spec: WireSpec, where: str) -> Decoder:
         return struct_decoder(cast(type[Any], cls), where)
     if kind is Kind.TERRAIN:
         return lambda raw: _dec_terrain(raw, where)
-    return fallback  # TIME_US, BLOB
+    return fallback  # BLOB
 
 
 _dec_status = _field_decoder(_TERRAIN_STATUS, "Telemetry.terrain.status")
@@ -400,11 +414,25 @@ def _compile_encoder(cls: type[Any], where: str) -> Callable[[Any], list[Any]]:
 
 def _compile_decoder(cls: type[Any], where: str) -> Callable[[Any], Any]:
     decs = [_field_decoder(s, f"{where}.{n}") for n, s in wire_fields(cls)]
+    names = [name for name, _ in wire_fields(cls)]
     n = len(decs)
+    if hasattr(cls, "__post_init__") or hasattr(cls, "__slots__"):
 
-    def decode(raw: Any) -> Any:
+        def decode(raw: Any) -> Any:
+            if raw.__class__ is not list or len(raw) != n:
+                raise _fail(RejectReason.MALFORMED, where)
+            return cls(*[d(v) for d, v in zip(decs, raw, strict=True)])
+
+        return decode
+    new = object.__new__
+
+    def decode_fast(raw: Any) -> Any:
+        # A frozen dataclass's __init__ sets each field through object.__setattr__, a call per
+        # field; the values are checked already and cls has no __post_init__: fill its dict.
         if raw.__class__ is not list or len(raw) != n:
             raise _fail(RejectReason.MALFORMED, where)
-        return cls(*[d(v) for d, v in zip(decs, raw, strict=True)])
+        obj = new(cls)
+        obj.__dict__.update(zip(names, [d(v) for d, v in zip(decs, raw, strict=True)], strict=True))
+        return obj
 
-    return decode
+    return decode_fast
