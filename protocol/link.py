@@ -52,11 +52,13 @@ from protocol.messages import (
     AppMessage,
     ClientConfirm,
     ClientHello,
+    Command,
     Echo,
     Heartbeat,
     Message,
     MsgType,
     ServerHello,
+    Telemetry,
 )
 from protocol.session import Pending, Session
 from protocol.stats import LinkStats, RttEstimator
@@ -69,6 +71,7 @@ MAX_OUTSTANDING_HELLOS: Final = 4  # client: hellos whose answer is still accept
 NONCE_MEMORY: Final = 4096  # server: client nonces remembered against hello replays
 SENT_MEMORY: Final = 256  # send times kept for RTT matching
 REKEY_AFTER: Final = 2**62  # counters never get near 2**64
+_ECHOED: Final = frozenset({Telemetry, Command, Heartbeat})  # frozen, no __post_init__
 
 
 class Role(Enum):
@@ -529,7 +532,16 @@ class Link:
         sess.tx_key = sess.rx_key = b""  # old keys gone: nothing of this session verifies again
 
     def _send_in(self, sess: Session, message: Message, now: float) -> int:
-        if isinstance(getattr(message, "echo", None), Echo):
+        cls = message.__class__
+        if cls in _ECHOED:
+            # dataclasses.replace without its per-field work: these classes have no
+            # __post_init__ and their fields are their __dict__ (what replace's __init__ builds)
+            stamped = object.__new__(cls)
+            d = stamped.__dict__
+            d.update(message.__dict__)
+            d["echo"] = self._echo(sess, now)
+            message = stamped
+        elif isinstance(getattr(message, "echo", None), Echo):
             message = replace(cast(Any, message), echo=self._echo(sess, now))
         counter = sess.tx_counter + 1
         datagram = encode_datagram(message, sess.id, counter, sess.tx_key)
