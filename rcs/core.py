@@ -26,6 +26,12 @@ from vehicle.prediction import TerrainPrediction
 
 _NEUTRAL_V_MPS = 0.02
 _NEUTRAL_OMEGA_RAD_S = math.radians(2.0)
+_DEADMAN, _ESTOP, _REENABLE = (
+    int(CommandFlag.DEADMAN),
+    int(CommandFlag.ESTOP),
+    int(CommandFlag.REENABLE),
+)
+_COMMAND_FLAGS = tuple(CommandFlag(i) for i in range(8))  # every combination, by value
 
 
 @dataclass
@@ -192,19 +198,20 @@ class RcsCore:
         if not self.link_ok:
             return
         it = self.intent
-        flags = CommandFlag.NONE
+        bits = 0  # plain ints: IntFlag's | costs ~1 us each
         if it.deadman:
-            flags |= CommandFlag.DEADMAN
+            bits |= _DEADMAN
         if it.estop:
-            flags |= CommandFlag.ESTOP
+            bits |= _ESTOP
         if self.armed and it.deadman and not it.estop:
-            flags |= CommandFlag.REENABLE
+            bits |= _REENABLE
+        rx = self.latest
         cmd = Command(
-            v_mps=d.v_mps,
-            omega_rad_s=d.omega_rad_s,
-            supervisor=self._wire_mode,
-            flags=flags,
-            terrain_cycle=self.latest.telemetry.cycle if self.latest is not None else 0,
+            d.v_mps,
+            d.omega_rad_s,
+            self._wire_mode,
+            _COMMAND_FLAGS[bits],
+            rx.telemetry.cycle if rx is not None else 0,
         )
         if self.link.send(cmd, now) is not None:
             self.stats.commands_sent += 1
