@@ -34,6 +34,7 @@ Pure and allocation-light: one call is a few tens of microseconds (bench/supervi
 from __future__ import annotations
 
 import math
+import operator
 from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import NamedTuple
@@ -460,8 +461,8 @@ def envelope(
     )
 
 
-def _dist(item: _Item) -> float:
-    return item[0]
+# the sort key: an item's distance (C-level, no Python call per item; sort() stays stable)
+_dist = operator.itemgetter(0)
 
 
 _PIVOT_STEP_RAD = math.radians(1.0)
