@@ -32,6 +32,8 @@ _DEADMAN, _ESTOP, _REENABLE = (
     int(CommandFlag.REENABLE),
 )
 _COMMAND_FLAGS = tuple(CommandFlag(i) for i in range(8))  # every combination, by value
+_STOP_LATCHED = int(FaultFlag.WATCHDOG_STOP_LATCHED | FaultFlag.ESTOP_LATCHED)
+_NOT_ENABLED = int(FaultFlag.NOT_ENABLED)
 
 
 @dataclass
@@ -125,7 +127,7 @@ class RcsCore:
                 self.latest = Received(ev.message, now, ev.seq)
                 self.stats.telemetry_received += 1
                 new_terrain = True
-                if ev.message.faults & (FaultFlag.WATCHDOG_STOP_LATCHED | FaultFlag.ESTOP_LATCHED):
+                if int(ev.message.faults) & _STOP_LATCHED:
                     self.armed = False  # the robot stopped itself: the operator must re-arm
             elif isinstance(ev, ConnectionLost):
                 self.stats.link_losses += 1
@@ -151,7 +153,7 @@ class RcsCore:
             and intent.deadman
             and self.link_ok
             and rx is not None
-            and rx.telemetry.faults & FaultFlag.NOT_ENABLED
+            and int(rx.telemetry.faults) & _NOT_ENABLED
         )
         if self.holding:
             intent = Intent(0.0, 0.0, deadman=True, estop=intent.estop, input_ok=intent.input_ok)
@@ -163,21 +165,26 @@ class RcsCore:
 
     def measured(self, now: float) -> tuple[TerrainPrediction | None, Measured]:
         rx = self.latest
-        rtt = self.link.rtt_smoothed_s or 0.0  # per decision: not the whole stats() snapshot
+        link = self.link
+        rtt = link.rtt_smoothed_s or 0.0  # per decision: not the whole stats() snapshot
+        link_ok = link.state is LinkState.ESTABLISHED
         if rx is None:
-            return None, Measured(link_ok=self.link_ok, rtt_s=rtt)
+            return None, Measured(link_ok=link_ok, rtt_s=rtt)
         t = rx.telemetry
         ta = t.ta_ms / 1e3
+        h = t.cg_height_m
+        # positional, in Measured's field order (keywords cost more on this path)
         return t.terrain, Measured(
-            v_mps=t.v_mps,
-            omega_rad_s=t.omega_rad_s,
-            roll_rad=t.roll_rad,
-            pitch_rad=t.pitch_rad,
-            cg_height_m=t.cg_height_m if t.cg_height_m > 0 else None,
-            terrain_age_s=(now - rx.at_s) + ta + rtt / 2.0,
-            ta_s=ta,
-            rtt_s=rtt,
-            link_ok=self.link_ok,
+            t.v_mps,
+            t.omega_rad_s,
+            t.roll_rad,
+            t.pitch_rad,
+            None,  # a_mps2: not measured
+            h if h > 0 else None,
+            (now - rx.at_s) + ta + rtt / 2.0,
+            ta,
+            rtt,
+            link_ok,
         )
 
     def step(self, now: float) -> Decision:

@@ -38,6 +38,7 @@ class Supervisor:
     ) -> None:
         self.mode = Mode(mode)
         self._full = self.mode is Mode.FULL
+        self._mode_value = self.mode.value  # Enum .value is a property: ~0.5 us a read
         self.params = params
         self.options = options or SupervisorConfig()
         self.cycle_s = cycle_s
@@ -115,7 +116,7 @@ class Supervisor:
         self._v_prev = v_out
         return Decision(
             now,
-            self.mode.value,
+            self._mode_value,
             v_out,
             target_w,
             limits.v_ub_mps,
@@ -231,7 +232,7 @@ class Supervisor:
         h = (p or self._params_h).cg_height_m
         return Decision(
             now,
-            self.mode.value,
+            self._mode_value,
             0.0,
             0.0,
             0.0,
