@@ -92,10 +92,20 @@ def reflect(
     v_deadband: float = V_DEADBAND_DX,
 ) -> AxisSprings:
     """Eq 30-32 for the given bounds, logical orientation, clamped to the DirectX ranges."""
-    y = SpringParams(matcher.f1(v_d_mps), v_deadband, coeff, 0.0, saturation, 0.0)
+    # SpringParams(...).clamped() of both axes, each field clipped once (no interim tuples)
     f2, f3 = matcher.f2_f3(omega_lb_rad_s, omega_ub_rad_s)
-    x = SpringParams(f2, f3, coeff, coeff, saturation, saturation)
-    return AxisSprings(x.clamped(), y.clamped())
+    k = _clip(coeff, -DX_FULL, DX_FULL)
+    sat = _clip(saturation, 0.0, DX_FULL)
+    x = SpringParams(_clip(f2, -DX_FULL, DX_FULL), _clip(f3, 0.0, DX_FULL), k, k, sat, sat)
+    y = SpringParams(
+        _clip(matcher.f1(v_d_mps), -DX_FULL, DX_FULL),
+        _clip(v_deadband, 0.0, DX_FULL),
+        k,
+        0.0,
+        sat,
+        0.0,
+    )
+    return AxisSprings(x, y)
 
 
 class HasBounds(Protocol):
