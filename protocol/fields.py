@@ -11,8 +11,8 @@ Terrain samples are quantised: distance to 1 mm, roll and pitch to pi/32767 rad,
 
 from __future__ import annotations
 
+import functools
 import math
-import operator
 import struct
 from collections.abc import Callable
 from dataclasses import fields
@@ -395,44 +395,76 @@ def struct_decoder(cls: type[Any], where: str) -> Callable[[Any], Any]:
     return dec
 
 
+# The compiled coders are generated source, one function per class: the F32 / UINT / TIME_US
+# checks inline (the same expressions as the per-field closures above, which stay as the other
+# kinds' coders), no per-field call, zip or interim list. Anything unusual takes the same checked
+# slow path (enc_checked / dec_checked) with the same ``where``, in field order.
+
+
 def _compile_encoder(cls: type[Any], where: str) -> Callable[[Any], list[Any]]:
-    specs = wire_fields(cls)
-    names = [n for n, _ in specs]
-    encs = [_field_encoder(s, f"{where}.{n}") for n, s in specs]
-    getter: Callable[[Any], tuple[Any, ...]]
-    if len(names) == 1:
-        name = names[0]
-        getter = lambda obj: (getattr(obj, name),)  # noqa: E731
-    else:
-        getter = cast(Callable[[Any], tuple[Any, ...]], operator.attrgetter(*names))
-
-    def encode(obj: Any) -> list[Any]:
-        return [e(v) for e, v in zip(encs, getter(obj), strict=True)]
-
-    return encode
+    ns: dict[str, Any] = {}
+    out = []
+    for i, (name, spec) in enumerate(wire_fields(cls)):
+        fw = f"{where}.{name}"
+        ns[f"fb{i}"] = functools.partial(enc_checked, spec, where=fw)
+        ns[f"lo{i}"], ns[f"hi{i}"] = spec.lo, spec.hi
+        v, test = f"obj.{name}", f"lo{i} <= v{i} <= hi{i}"
+        if spec.kind is Kind.F32:
+            out.append(f"v{i} if (v{i} := {v}).__class__ is float and {test} else fb{i}(v{i})")
+        elif spec.kind is Kind.UINT:
+            out.append(f"v{i} if (v{i} := {v}).__class__ is int and {test} else fb{i}(v{i})")
+        elif spec.kind is Kind.TIME_US:
+            out.append(
+                f"round(v{i} * 1e6) if (v{i} := {v}).__class__ is float and {test} else fb{i}(v{i})"
+            )
+        else:
+            ns[f"e{i}"] = _field_encoder(spec, fw)
+            out.append(f"e{i}({v})")
+    src = "def encode(obj):\n    return [\n        " + ",\n        ".join(out) + ",\n    ]\n"
+    exec(src, ns)  # source built above from the class's own field specs
+    return cast(Callable[[Any], list[Any]], ns["encode"])
 
 
 def _compile_decoder(cls: type[Any], where: str) -> Callable[[Any], Any]:
-    decs = [_field_decoder(s, f"{where}.{n}") for n, s in wire_fields(cls)]
-    names = [name for name, _ in wire_fields(cls)]
-    n = len(decs)
+    specs = wire_fields(cls)
+    n = len(specs)
+    ns: dict[str, Any] = {
+        "_new": object.__new__,
+        "_cls": cls,
+        "_fail": _fail,
+        "_MALFORMED": RejectReason.MALFORMED,
+        "_where": where,
+    }
+    body = [
+        "def decode(raw):",
+        f"    if raw.__class__ is not list or len(raw) != {n}:",
+        "        raise _fail(_MALFORMED, _where)",
+    ]
+    if n:
+        body.append("    " + "".join(f"v{i}, " for i in range(n)) + "= raw")
+    for i, (name, spec) in enumerate(specs):
+        fw = f"{where}.{name}"
+        ns[f"fb{i}"] = functools.partial(dec_checked, spec, where=fw)
+        ns[f"lo{i}"], ns[f"hi{i}"] = spec.lo, spec.hi
+        v, test = f"v{i}", f"lo{i} <= v{i} <= hi{i}"
+        if spec.kind is Kind.F32:  # inside [lo, hi] dec_checked's clamp is a no-op
+            body.append(f"    if {v}.__class__ is not float or not {test}: {v} = fb{i}({v})")
+        elif spec.kind is Kind.UINT:
+            body.append(f"    if {v}.__class__ is not int or not {test}: {v} = fb{i}({v})")
+        elif spec.kind is Kind.TIME_US:
+            ns[f"lo{i}"], ns[f"hi{i}"] = round(spec.lo * 1e6), round(spec.hi * 1e6)
+            body.append(f"    {v} = {v} / 1e6 if {v}.__class__ is int and {test} else fb{i}({v})")
+        else:
+            ns[f"d{i}"] = _field_decoder(spec, fw)
+            body.append(f"    {v} = d{i}({v})")
     if hasattr(cls, "__post_init__") or hasattr(cls, "__slots__"):
-
-        def decode(raw: Any) -> Any:
-            if raw.__class__ is not list or len(raw) != n:
-                raise _fail(RejectReason.MALFORMED, where)
-            return cls(*[d(v) for d, v in zip(decs, raw, strict=True)])
-
-        return decode
-    new = object.__new__
-
-    def decode_fast(raw: Any) -> Any:
+        body.append("    return _cls(" + ", ".join(f"v{i}" for i in range(n)) + ")")
+    else:
         # A frozen dataclass's __init__ sets each field through object.__setattr__, a call per
-        # field; the values are checked already and cls has no __post_init__: fill its dict.
-        if raw.__class__ is not list or len(raw) != n:
-            raise _fail(RejectReason.MALFORMED, where)
-        obj = new(cls)
-        obj.__dict__.update(zip(names, [d(v) for d, v in zip(decs, raw, strict=True)], strict=True))
-        return obj
-
-    return decode_fast
+        # field; the values are checked and cls has no __post_init__: fill its dict directly.
+        body.append("    obj = _new(_cls)")
+        fields_kw = ", ".join(f"{name}=v{i}" for i, (name, _) in enumerate(specs))
+        body.append(f"    obj.__dict__.update({fields_kw})")
+        body.append("    return obj")
+    exec("\n".join(body) + "\n", ns)  # source built above from the field specs
+    return cast(Callable[[Any], Any], ns["decode"])
