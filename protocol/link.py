@@ -371,16 +371,13 @@ class Link:
             newest = counter > sess.newest.get(msg_type, 0)
             if newest:
                 sess.newest[msg_type] = counter
-            self._events.append(
-                MessageReceived(
-                    message=msg,  # type: ignore[arg-type]  # APP_TYPES decode to AppMessage
-                    seq=counter,
-                    session_id=sess.id,
-                    peer=sess.peer,
-                    newest=newest,
-                    at=now,
-                )
+            # MessageReceived(...) without its frozen __init__'s object.__setattr__ per field
+            # (the class has no __post_init__; its fields are its __dict__)
+            ev = object.__new__(MessageReceived)
+            ev.__dict__.update(
+                message=msg, seq=counter, session_id=sess.id, peer=sess.peer, newest=newest, at=now
             )
+            self._events.append(ev)
 
     # ------------------------------------------------------------------ server handshake
 

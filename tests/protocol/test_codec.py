@@ -363,3 +363,23 @@ def test_clamp_distance_makes_far_terrain_encodable() -> None:
     assert out.terrain.unknown_distance_m == out.terrain.sensed_distance_m == DISTANCE_LIMIT_M
     assert clamp_distance(-50.0) == -DISTANCE_LIMIT_M and clamp_distance(1.5) == 1.5
     assert math.isnan(clamp_distance(math.nan))  # never silently 'far'
+
+
+def _parts(obj: Any) -> list[Any]:
+    """An object's class, its instance dict and, for nested wire objects, theirs, recursively."""
+    if hasattr(obj, "__dataclass_fields__"):
+        return [type(obj), {k: _parts(v) for k, v in vars(obj).items()}]
+    if isinstance(obj, tuple):
+        return [_parts(v) for v in obj]
+    return [type(obj), obj]
+
+
+@pytest.mark.parametrize("msg", [TELEMETRY, Telemetry(), COMMAND, Heartbeat(Echo(3, 0.5))])
+def test_decoded_objects_are_like_constructed_ones(msg: Any) -> None:
+    """Decoded messages (built without __init__) equal, hash, print and stay frozen like built ones."""
+    decoded: Any = codec.decode_body(MESSAGE_TYPES[type(msg)], codec.encode_body(msg))
+    assert decoded == msg and hash(decoded) == hash(msg) and repr(decoded) == repr(msg)
+    assert _parts(decoded) == _parts(msg)  # same fields, types and nothing more, all the way down
+    with pytest.raises(AttributeError):
+        decoded.echo = Echo()
+    assert replace(decoded, echo=Echo(1, 0.0)) == replace(msg, echo=Echo(1, 0.0))
