@@ -86,6 +86,11 @@ class LinkState(Enum):
     CLOSED = "closed"
 
 
+_ESTABLISHED: Final = LinkState.ESTABLISHED
+_CLOSED: Final = LinkState.CLOSED
+_HANDSHAKES: Final = frozenset(t for t in MsgType if t.is_handshake)
+
+
 class Link:
     """One end of the authenticated MAS-RCS link. Build with :meth:`client` or :meth:`server`."""
 
@@ -107,6 +112,9 @@ class Link:
         self._random = random_bytes
         self._peer = peer
         self._sends = CLIENT_SENDS if role is Role.CLIENT else SERVER_SENDS
+        # per-datagram tests read these, not Enum class attributes (~0.1 us a lookup)
+        self._client = role is Role.CLIENT
+        self._accepts = SERVER_SENDS if self._client else CLIENT_SENDS
         self._state = LinkState.CONNECTING
         self._events: deque[Event] = deque()
         self._out: list[tuple[bytes, Address]] = []
@@ -201,7 +209,7 @@ class Link:
         msg_type = MESSAGE_TYPES.get(type(message))
         if msg_type not in APP_TYPES or msg_type not in self._sends:
             raise ProtocolUsageError(f"the {self.role.value} cannot send {type(message).__name__}")
-        if self._state is not LinkState.ESTABLISHED or self._current is None:
+        if self._state is not _ESTABLISHED or self._current is None:
             self._unsent += 1
             return None
         return self._send_in(self._current, message, now)
@@ -217,7 +225,7 @@ class Link:
         """When handle_timer() must next run (same clock as ``now``), or None."""
         at = self._retry_at  # asked on every event by a runner: no lists
         cur = self._current
-        if self._state is LinkState.ESTABLISHED and cur is not None:
+        if self._state is _ESTABLISHED and cur is not None:
             lost = self._last_valid_rx + self.config.lost_after_s
             beat = cur.last_tx_at + self.config.heartbeat_interval_s
             first = lost if lost < beat else beat
@@ -227,7 +235,7 @@ class Link:
 
     def handle_timer(self, now: float) -> None:
         cur = self._current
-        if self._state is LinkState.ESTABLISHED and cur is not None:
+        if self._state is _ESTABLISHED and cur is not None:
             if now >= self._last_valid_rx + self.config.lost_after_s:
                 self._lose(cur, now)
             elif now >= cur.last_tx_at + self.config.heartbeat_interval_s:
@@ -279,16 +287,16 @@ class Link:
     # ------------------------------------------------------------------ receive path
 
     def _receive(self, data: bytes, addr: Address, now: float) -> RejectReason | None:
-        if self._state is LinkState.CLOSED:
+        if self._state is _CLOSED:
             return RejectReason.CLOSED
         try:
             msg_type, session_id, counter = parse_header(data)
         except DecodeError as e:
             return e.reason
-        if msg_type not in (SERVER_SENDS if self.role is Role.CLIENT else CLIENT_SENDS):
+        if msg_type not in self._accepts:
             return RejectReason.WRONG_DIRECTION
         body = data[HEADER_LEN : -auth.TAG_LEN]
-        if msg_type.is_handshake:
+        if msg_type in _HANDSHAKES:  # MsgType.is_handshake
             if session_id != 0 or counter != 0:
                 return RejectReason.BAD_HEADER
             if not auth.verify(self._hs_key, data):
@@ -325,7 +333,7 @@ class Link:
         elif sess is self._next:
             self._promote_client(sess, now)
         self._on_session_message(sess, msg, counter, addr, now)
-        if self.role is Role.SERVER and (promoted or isinstance(msg, ClientConfirm)):
+        if not self._client and (promoted or isinstance(msg, ClientConfirm)):
             self._send_in(sess, Heartbeat(), now)  # tells the client the session is live
         return None
 
@@ -335,7 +343,7 @@ class Link:
         cur = self._current
         if cur is not None and cur.id == session_id:
             return cur, None
-        if self.role is Role.CLIENT:
+        if self._client:
             nxt = self._next
             return (nxt, None) if nxt is not None and nxt.id == session_id else (None, None)
         p = self._pending.get(session_id)
@@ -357,7 +365,7 @@ class Link:
         if counter > sess.last_rx_seq:
             sess.last_rx_seq = counter
             sess.last_rx_at = now
-            if self.role is Role.SERVER:
+            if not self._client:
                 sess.peer = addr  # the operator station may change address (DHCP, roaming)
         else:
             sess.reordered += 1

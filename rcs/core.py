@@ -34,6 +34,7 @@ _DEADMAN, _ESTOP, _REENABLE = (
 _COMMAND_FLAGS = tuple(CommandFlag(i) for i in range(8))  # every combination, by value
 _STOP_LATCHED = int(FaultFlag.WATCHDOG_STOP_LATCHED | FaultFlag.ESTOP_LATCHED)
 _NOT_ENABLED = int(FaultFlag.NOT_ENABLED)
+_ESTABLISHED = LinkState.ESTABLISHED  # an Enum class attribute costs ~0.1 us a read
 
 
 @dataclass
@@ -161,13 +162,13 @@ class RcsCore:
 
     @property
     def link_ok(self) -> bool:
-        return self.link.state is LinkState.ESTABLISHED
+        return self.link.state is _ESTABLISHED
 
     def measured(self, now: float) -> tuple[TerrainPrediction | None, Measured]:
         rx = self.latest
         link = self.link
         rtt = link.rtt_smoothed_s or 0.0  # per decision: not the whole stats() snapshot
-        link_ok = link.state is LinkState.ESTABLISHED
+        link_ok = link.state is _ESTABLISHED
         if rx is None:
             return None, Measured(link_ok=link_ok, rtt_s=rtt)
         t = rx.telemetry
