@@ -163,6 +163,12 @@ class LaserRenderer:
         gain[np.isnan(gain)] = 1.0
         return cols, rows, gain, seen & inside, points_b
 
+    def _background(self) -> NDArray[np.uint8]:
+        """One of the pooled noisy backgrounds, drawn from the renderer's generator."""
+        n = self._pool.shape[0]
+        img: NDArray[np.uint8] = self._pool[int(self._rng.integers(0, n)) if n > 1 else 0]
+        return img
+
     def _draw(
         self,
         cols: FloatArray,
@@ -173,8 +179,7 @@ class LaserRenderer:
     ) -> tuple[NDArray[np.uint8], FloatArray]:
         c = self.conditions
         w = c.width_px
-        pick = int(self._rng.integers(0, self._pool.shape[0])) if self._pool.shape[0] > 1 else 0
-        base = self._pool[pick]
+        base = self._background()
         img = base.copy()
         truth = np.full(w, np.nan)
         # the line's pieces inside the image, the brightest per column (sim.kernels)

@@ -13,6 +13,7 @@ import pytest
 
 from mas.config import MasConfig
 from mas.daemon.daemon import DaemonOptions, MasDaemon
+from mas.daemon.probe import ScriptedStation
 from protocol.keys import generate_key_file, load_key
 from sim.scenario import load_scenario
 
@@ -79,3 +80,16 @@ async def running_daemon(
     finally:
         daemon.request_stop("interrupted")
         await asyncio.wait_for(task, 20)
+
+
+@contextlib.asynccontextmanager
+async def connected_station(daemon: MasDaemon, key: Path) -> AsyncIterator[ScriptedStation]:
+    """A scripted operator station with its link established to ``daemon``, closed on exit."""
+    assert daemon.listening is not None
+    st = ScriptedStation(load_key(key), daemon.listening)
+    await st.start()
+    try:
+        await st.wait_for(lambda: st.established, 5, "handshake")
+        yield st
+    finally:
+        await st.close()

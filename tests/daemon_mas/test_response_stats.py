@@ -7,9 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from mas.daemon.probe import ScriptedStation
-from protocol.keys import load_key
-from tests.daemon_mas.conftest import running_daemon
+from tests.daemon_mas.conftest import connected_station, running_daemon
 
 pytestmark = pytest.mark.e2e
 
@@ -20,14 +18,9 @@ async def test_report_counts_one_response_per_answered_packet(
     """A station streaming commands answers packets within its T_s/2 stream period; the report
     has one response per answered packet, never more than the packets sent."""
     async with running_daemon(flat_scenario, key_file) as d:
-        assert d.listening is not None and d.core is not None
-        st = ScriptedStation(load_key(key_file), d.listening)
-        await st.start()
-        try:
-            await st.wait_for(lambda: st.established, 5, "handshake")
+        assert d.core is not None
+        async with connected_station(d, key_file):
             await asyncio.sleep(1.0)
-        finally:
-            await st.close()
         report = d.report()
     assert report is not None
     assert 5 <= report["responses"] <= report["cycles"]

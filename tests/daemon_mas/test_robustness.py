@@ -12,10 +12,8 @@ import pytest
 
 from mas.command_gate import Latch
 from mas.core import MasCore
-from mas.daemon.probe import ScriptedStation
-from protocol.keys import load_key
 from protocol.messages import FaultFlag
-from tests.daemon_mas.conftest import running_daemon
+from tests.daemon_mas.conftest import connected_station, running_daemon
 
 pytestmark = pytest.mark.e2e
 
@@ -30,10 +28,7 @@ async def test_garbage_datagrams_are_counted_and_harmless(
     """Random, empty and oversize datagrams are rejected by reason; the session goes on."""
     async with running_daemon(flat_scenario, key_file) as d:
         assert d.listening is not None and d.core is not None
-        st = ScriptedStation(load_key(key_file), d.listening)
-        await st.start()
-        try:
-            await st.wait_for(lambda: st.established, 5, "handshake")
+        async with connected_station(d, key_file) as st:
             with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
                 for i in range(300):
                     s.sendto(os.urandom(i % 250) if i % 50 else b"", d.listening)
@@ -48,8 +43,6 @@ async def test_garbage_datagrams_are_counted_and_harmless(
             assert st.established and latch(d.core) is Latch.NOT_ENABLED
             # every accepted command is one the station sent: garbage never became one
             assert d.core.gate.accepted <= len(st.sent)
-        finally:
-            await st.close()
 
 
 async def test_motor_controller_unplugged_latches_a_motor_fault(
@@ -59,10 +52,7 @@ async def test_motor_controller_unplugged_latches_a_motor_fault(
     does not clear by itself."""
     async with running_daemon(flat_scenario, key_file) as d:
         assert d.listening is not None and d.core is not None and d.loopback is not None
-        st = ScriptedStation(load_key(key_file), d.listening)
-        await st.start()
-        try:
-            await st.wait_for(lambda: st.established, 5, "handshake")
+        async with connected_station(d, key_file) as st:
             assert d.loopback.motors is not None
             d.loopback.motors.unplug()
             await st.wait_for(
@@ -75,5 +65,3 @@ async def test_motor_controller_unplugged_latches_a_motor_fault(
             assert core.gate.fault_reason.startswith("motor: ")
             await asyncio.sleep(1.5)  # longer than fault_recover_s: still latched
             assert latch(core) is Latch.FAULT
-        finally:
-            await st.close()

@@ -8,7 +8,18 @@ import numpy as np
 import pytest
 
 from sim.heightmap import Heightmap
-from sim.terrain_features import Feature, feature_heights
+from sim.terrain_features import Feature, Noise, Ramp, Rock, Step, feature_heights
+
+# rough ground, a wall and a ditch edge: the ray-cast tests' terrains (occlusion, grazing rays)
+TERRAINS = {
+    "rough": (
+        Noise(0.03, 0.3, seed=1),
+        Rock((1.0, 0.2), 0.15, 0.12),
+        Ramp((1.3, 0), 1.0, slope_deg=20),
+    ),
+    "wall": (Step((0.8, 0.0), 0.4, edge_m=0.02, width_m=0.3),),
+    "ditch_edge": (Step((0.9, 0.0), -0.3),),
+}
 
 
 def make_terrain(

@@ -67,13 +67,7 @@ def _fine_clearance(
 def reference_march(
     terrain: Heightmap, origin_w: FloatArray, dirs_w: FloatArray, max_range_m: float, step_m: float
 ) -> tuple[FloatArray, FloatArray]:
-    """First terrain crossing of each ray from ``origin_w`` along unit ``dirs_w``.
-
-    Returns (t, approach): the distance along the ray (NaN where none within range) and the rate
-    at which the ray closes on the surface there, -d(clearance)/dt (1 for a ray meeting a
-    horizontal surface head-on; it is cos(incidence) times sqrt(1 + slope^2), which the renderer
-    uses for shading).
-    """
+    """The numpy march ``sim.laser_raycast.march`` replaced: same contract (see there)."""
     mm = max_map(terrain)
     rays = dirs_w.shape[0]
     o = np.asarray(origin_w, dtype=np.float64)

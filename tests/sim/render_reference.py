@@ -23,8 +23,7 @@ def reference_draw(
 ) -> tuple[NDArray[np.uint8], FloatArray]:
     c = self.conditions
     h, w = c.height_px, c.width_px
-    pick = int(self._rng.integers(0, self._pool.shape[0])) if self._pool.shape[0] > 1 else 0
-    img = self._pool[pick].copy()
+    img = self._background().copy()
     truth = np.full(w, np.nan)
     ec, er, ep = _line_samples(cols, rows, gain, ok, points_b)
     keep = (ec >= 0) & (ec < w) & (er > -0.5) & (er < h - 0.5)

@@ -14,22 +14,12 @@ from sim import kernels
 from sim.heightmap import Heightmap
 from sim.laser_raycast import march, visible_from
 from sim.render import LaserRenderer, RenderConditions
-from sim.terrain_features import Noise, Ramp, Rock, Step
+from sim.terrain_features import Noise, Ramp, Rock
 from sim.vehicle import VehicleSim
-from tests.sim.conftest import make_terrain
+from tests.sim.conftest import TERRAINS, make_terrain
 from tests.sim.raycast_reference import reference_march, reference_visible_from
 from tests.sim.render_reference import reference_draw
 from vehicle import VehicleParams
-
-TERRAINS = {
-    "rough": (
-        Noise(0.03, 0.3, seed=1),
-        Rock((1.0, 0.2), 0.15, 0.12),
-        Ramp((1.3, 0), 1.0, slope_deg=20),
-    ),
-    "wall": (Step((0.8, 0.0), 0.4, edge_m=0.02, width_m=0.3),),
-    "ditch": (Step((0.9, 0.0), -0.3),),
-}
 
 
 def _fans(rng: np.random.Generator, count: int) -> list[tuple[np.ndarray, np.ndarray]]:

@@ -6,8 +6,8 @@ import pytest
 from mas.perception.geometry import DEFAULT_CAMERA_POSITION_M, DEFAULT_LASER_ORIGIN_M
 from sim.heightmap import Heightmap
 from sim.laser_raycast import LaserFan, LaserHits, cast_laser, visible_from
-from sim.terrain_features import Noise, Ramp, Rock, Step
-from tests.sim.conftest import make_terrain
+from sim.terrain_features import Noise, Rock, Step
+from tests.sim.conftest import TERRAINS, make_terrain
 from vehicle.frames import rotation
 
 ORIGIN = np.array(DEFAULT_LASER_ORIGIN_M)
@@ -45,17 +45,6 @@ def brute_force(
     near_end = (1.0 - s[..., 0]) * length[:, None] < 2.0 * fan.step_m
     ok = (clearance > -1e-3) | near_end | np.isnan(clearance)
     return LaserHits(points, hit & ok.all(axis=1) & np.isfinite(length))
-
-
-TERRAINS = {
-    "rough": (
-        Noise(0.03, 0.3, seed=1),
-        Rock((1.0, 0.2), 0.15, 0.12),
-        Ramp((1.3, 0), 1.0, slope_deg=20),
-    ),
-    "wall": (Step((0.8, 0.0), 0.4, edge_m=0.02, width_m=0.3),),
-    "ditch_edge": (Step((0.9, 0.0), -0.3),),
-}
 
 
 @pytest.mark.parametrize("name", sorted(TERRAINS))
