@@ -242,29 +242,12 @@ def _dec_terrain(raw: Any, where: str) -> TerrainPrediction:
 
 
 def _field_encoder(spec: WireSpec, where: str) -> Encoder:
-    kind, lo, hi, cls = spec.kind, spec.lo, spec.hi, spec.cls
+    kind, cls = spec.kind, spec.cls
 
     def fallback(v: Any) -> Any:
         return enc_checked(spec, v, where)
 
-    if kind is Kind.F32:
-
-        def enc_f32(v: Any) -> Any:
-            return v if v.__class__ is float and lo <= v <= hi else fallback(v)
-
-        return enc_f32
-    if kind is Kind.UINT:
-
-        def enc_uint(v: Any) -> Any:
-            return v if v.__class__ is int and lo <= v <= hi else fallback(v)
-
-        return enc_uint
-    if kind is Kind.TIME_US:
-
-        def enc_time(v: Any) -> Any:
-            return round(v * 1e6) if v.__class__ is float and lo <= v <= hi else fallback(v)
-
-        return enc_time
+    # F32, UINT and TIME_US are inlined by _compile_encoder; here the other kinds
     if kind is Kind.FLAGS:
         notmask = ~flag_mask(cast(type[Any], cls))
 
@@ -335,21 +318,7 @@ def _field_decoder(spec: WireSpec, where: str) -> Decoder:
         def dec_f32(raw: Any) -> Any:
             return raw if raw.__class__ is float and lo <= raw <= hi else fallback(raw)
 
-        return dec_f32
-    if kind is Kind.UINT:
-        ilo, ihi = spec.lo, spec.hi
-
-        def dec_uint(raw: Any) -> Any:
-            return raw if raw.__class__ is int and ilo <= raw <= ihi else fallback(raw)
-
-        return dec_uint
-    if kind is Kind.TIME_US:
-        us_lo, us_hi = round(spec.lo * 1e6), round(spec.hi * 1e6)  # as dec_checked
-
-        def dec_time(raw: Any) -> Any:
-            return raw / 1e6 if raw.__class__ is int and us_lo <= raw <= us_hi else fallback(raw)
-
-        return dec_time
+        return dec_f32  # the terrain's distances (UINT and TIME_US: inlined by _compile_decoder)
     if kind is Kind.ENUM or kind is Kind.FLAGS:
         members: dict[int, Any] = {}
         if kind is Kind.ENUM:
