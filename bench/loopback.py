@@ -124,12 +124,25 @@ def _realtime(pid: int, priority: int) -> None:
     os.sched_setscheduler(pid, os.SCHED_FIFO, os.sched_param(priority))
 
 
-async def _session(d: Path, key: Path, cycles: int, k: int, rt_priority: int = 0) -> dict[str, Any]:
+async def run_session(
+    d: Path,
+    key: Path,
+    cycles: int,
+    k: int,
+    rt_priority: int = 0,
+    *,
+    busy_poll_s: float | None = None,
+) -> dict[str, Any]:
+    """One MAS + RCS session of ``cycles`` cycles in ``d`` (``busy_poll_s``: both daemons'
+    ``[link] busy_poll_s``, None = their default); its figures, as in the module doc."""
     duration = round(cycles * T_S + 1.0, 2)
     scenario = d / "loopback.toml"
     scenario.write_text(_scenario(duration))
+    link = f"[link]\ncycle_period_s = {T_S}\n"
+    if busy_poll_s is not None:  # else the daemons' default
+        link += f"busy_poll_s = {busy_poll_s}\n"
     mas_cfg = d / "mas.toml"
-    mas_cfg.write_text(f"[link]\ncycle_period_s = {T_S}\n[camera]\nfps = {CAMERA_FPS}\n")
+    mas_cfg.write_text(f"{link}[camera]\nfps = {CAMERA_FPS}\n")
     report = d / f"mas-report-{k}.json"
     load_before = _load_avg()
     cpu_before = cpu_times()
@@ -140,7 +153,7 @@ async def _session(d: Path, key: Path, cycles: int, k: int, rt_priority: int = 0
         if rt_priority:
             _realtime(mas.proc.pid, rt_priority)
         rcs_cfg = d / "rcs.toml"
-        rcs_cfg.write_text(f'[link]\ncycle_period_s = {T_S}\npeer = "{host}:{port}"\n')
+        rcs_cfg.write_text(f'{link}peer = "{host}:{port}"\n')
         try:
             rcs = await asyncio.create_subprocess_exec(
                 *rcs_command(),
@@ -201,6 +214,9 @@ async def _session(d: Path, key: Path, cycles: int, k: int, rt_priority: int = 0
         "rcs_link_rtt_ms_p50": rcs_link.get("rtt_ms_p50"),
         "rcs_link_rtt_ms_p99": rcs_link.get("rtt_ms_p99"),
         "rcs_restricted_s": station.get("restricted_s"),
+        # what polling for the datagrams caught and cost (None: off)
+        "mas_busy_poll": r.get("udp", {}).get("busy_poll"),
+        "rcs_busy_poll": station.get("rcs", {}).get("busy_poll"),
         "rt_priority": rt_priority,
         "load_avg_before": load_before,
         "load_avg_after": _load_avg(),
@@ -214,20 +230,25 @@ async def _session(d: Path, key: Path, cycles: int, k: int, rt_priority: int = 0
 FIGURES = ("rtt_ms_p50", "rtt_ms_p99", "lateness_ms_p99", "compute_ms_p50", "compute_ms_p99")
 
 
-async def _run(cycles: int, repeats: int, rt_repeats: int) -> dict[str, Any]:
-    runs = []
-    rt_runs = []
+def _medians(runs: list[dict[str, Any]]) -> dict[str, Any]:
+    return {f: statistics.median(r[f] for r in runs if r[f] is not None) for f in FIGURES}
+
+
+async def _run(cycles: int, repeats: int, rt_repeats: int, off_repeats: int) -> dict[str, Any]:
+    runs: list[dict[str, Any]] = []
+    rt_runs: list[dict[str, Any]] = []
+    off_runs: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory(prefix="bench-loopback-") as tmp:
         d = Path(tmp)
         key = generate_key_file(d / "link.key")
-        for k in range(max(repeats, rt_repeats)):  # interleaved: the load hits both alike
+        for k in range(max(repeats, rt_repeats, off_repeats)):  # interleaved: load hits all alike
             if k < repeats:
-                runs.append(await _session(d, key, cycles, k))
+                runs.append(await run_session(d, key, cycles, k))
             if k < rt_repeats:
-                rt_runs.append(await _session(d, key, cycles, 100 + k, RT_PRIORITY))
-    out: dict[str, Any] = {
-        f: statistics.median(r[f] for r in runs if r[f] is not None) for f in FIGURES
-    }
+                rt_runs.append(await run_session(d, key, cycles, 100 + k, RT_PRIORITY))
+            if k < off_repeats:
+                off_runs.append(await run_session(d, key, cycles, 200 + k, busy_poll_s=0.0))
+    out: dict[str, Any] = _medians(runs)
     out.update(
         cycle_period_ms=T_S * 1e3,
         camera_fps=CAMERA_FPS,
@@ -236,20 +257,21 @@ async def _run(cycles: int, repeats: int, rt_repeats: int) -> dict[str, Any]:
         runs=runs,
     )
     if rt_runs:
-        out["realtime"] = {
-            **{f: statistics.median(r[f] for r in rt_runs if r[f] is not None) for f in FIGURES},
-            "rt_priority": RT_PRIORITY,
-            "runs": rt_runs,
-        }
+        out["realtime"] = {**_medians(rt_runs), "rt_priority": RT_PRIORITY, "runs": rt_runs}
+    if off_runs:
+        out["busy_poll_off"] = {**_medians(off_runs), "runs": off_runs}
     return out
 
 
-def run(cycles: int = 2200, repeats: int = 3, rt_repeats: int = 0) -> dict[str, Any]:
+def run(
+    cycles: int = 2200, repeats: int = 3, rt_repeats: int = 0, off_repeats: int = 0
+) -> dict[str, Any]:
     """``rt_repeats`` more sessions with both daemons' loop threads at SCHED_FIFO (skipped
-    where the system refuses it): how much of the tail is the shared machine's load."""
+    where the system refuses it): how much of the tail is the shared machine's load.
+    ``off_repeats`` more with busy polling off (``[link] busy_poll_s = 0``): what it buys."""
     if rt_repeats and not _can_realtime():
         rt_repeats = 0
-    return asyncio.run(_run(cycles, repeats, rt_repeats))
+    return asyncio.run(_run(cycles, repeats, rt_repeats, off_repeats))
 
 
 def _can_realtime() -> bool:
@@ -266,5 +288,6 @@ if __name__ == "__main__":
     ap.add_argument("--cycles", type=int, default=2200)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--rt-repeats", type=int, default=0, help="sessions at SCHED_FIFO")
+    ap.add_argument("--off-repeats", type=int, default=0, help="sessions without busy polling")
     a = ap.parse_args()
-    print(json.dumps(run(a.cycles, a.repeats, a.rt_repeats), indent=1))
+    print(json.dumps(run(a.cycles, a.repeats, a.rt_repeats, a.off_repeats), indent=1))

@@ -102,14 +102,16 @@ def summarize(legs: dict[str, list[float]]) -> dict[str, Any]:
     return out
 
 
-async def _traced(cycles: int, rt_priority: int) -> dict[str, Any]:
+async def _traced(cycles: int, rt_priority: int, busy_poll_s: float | None) -> dict[str, Any]:
     with tempfile.TemporaryDirectory(prefix="bench-legs-") as tmp:
         d = Path(tmp)
         key = generate_key_file(d / "link.key")
         prefix = d / "legs"
         os.environ[ENV] = str(prefix)
         try:
-            session = await loopback._session(d, key, cycles, 0, rt_priority)
+            session = await loopback.run_session(
+                d, key, cycles, 0, rt_priority, busy_poll_s=busy_poll_s
+            )
         finally:
             del os.environ[ENV]
         mas = json.loads(Path(f"{prefix}.mas.json").read_text())["rows"]
@@ -134,18 +136,24 @@ async def _traced(cycles: int, rt_priority: int) -> dict[str, Any]:
             "loop_stalls",
             "local_faults",
             "distance_m",
+            "mas_busy_poll",
+            "rcs_busy_poll",
         )
     }
     return out
 
 
-def run(cycles: int = 1500, rt_priority: int = 0) -> dict[str, Any]:
-    return asyncio.run(_traced(cycles, rt_priority))
+def run(
+    cycles: int = 1500, rt_priority: int = 0, busy_poll_s: float | None = None
+) -> dict[str, Any]:
+    return asyncio.run(_traced(cycles, rt_priority, busy_poll_s))
 
 
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(prog="python -m bench.loopback_legs", description=__doc__)
     ap.add_argument("--cycles", type=int, default=1500)
     ap.add_argument("--realtime", action="store_true", help="both daemons at SCHED_FIFO")
+    ap.add_argument("--busy-poll-s", type=float, help="both daemons' [link] busy_poll_s (0 = off)")
     a = ap.parse_args()
-    print(json.dumps(run(a.cycles, loopback.RT_PRIORITY if a.realtime else 0), indent=1))
+    rt = loopback.RT_PRIORITY if a.realtime else 0
+    print(json.dumps(run(a.cycles, rt, a.busy_poll_s), indent=1))

@@ -28,6 +28,7 @@ class Config:
     loopback_cycles: int = 2200  # at T_s = 20 ms, per repeat
     loopback_repeats: int = 3
     loopback_rt_repeats: int = 1  # one more session at SCHED_FIFO: the load's share of the tail
+    loopback_off_repeats: int = 1  # one more with busy polling off: what polling buys
     hazardous: int = 100
     benign: int = 20
     safety_max_duration_s: float | None = None
@@ -45,6 +46,7 @@ class Config:
             loopback_cycles=150,
             loopback_repeats=1,
             loopback_rt_repeats=0,
+            loopback_off_repeats=0,
             hazardous=2,
             benign=1,
             safety_max_duration_s=2.0,
@@ -122,7 +124,12 @@ def loopback(cfg: Config) -> tuple[Figures, Notes]:
     """The real MAS and RCS processes over 127.0.0.1 at T_s = 20 ms (bench.loopback)."""
     from bench import loopback as lb
 
-    r = lb.run(cfg.loopback_cycles, cfg.loopback_repeats, cfg.loopback_rt_repeats)
+    r = lb.run(
+        cfg.loopback_cycles,
+        cfg.loopback_repeats,
+        cfg.loopback_rt_repeats,
+        cfg.loopback_off_repeats,
+    )
     runs = r.pop("runs")
     loads = [x["load_avg_before"] for x in runs] + [x["load_avg_after"] for x in runs]
     steal = [x["steal_pct"] for x in runs if x["steal_pct"] is not None]
@@ -139,6 +146,11 @@ def loopback(cfg: Config) -> tuple[Figures, Notes]:
         if rt
         else ""
     )
+    off = r.get("busy_poll_off")
+    off_note = (
+        f"; busy polling off: rtt p50 {off['rtt_ms_p50']}, p99 {off['rtt_ms_p99']}" if off else ""
+    )
+    cost = _poll_cost(runs)
     figs: Figures = {
         "mas_cycle_compute_ms_p99": r["compute_ms_p99"],
         "mas_cycle_compute_ms_p50": round(r["compute_ms_p50"], 3),
@@ -158,7 +170,9 @@ def loopback(cfg: Config) -> tuple[Figures, Notes]:
             + f"; {load}"
         ),
         "loopback.rtt_ms_p99": (
-            "runs " + "/".join(str(x["rtt_ms_p99"]) for x in runs) + f" ({per}); {load}"
+            "runs "
+            + "/".join(str(x["rtt_ms_p99"]) for x in runs)
+            + f" ({per}); {load}{off_note}{cost}"
         ),
         "loopback.rtt_ms_p50": "runs " + "/".join(str(x["rtt_ms_p50"]) for x in runs),
         "loopback.lateness_ms_p99": (
@@ -168,6 +182,19 @@ def loopback(cfg: Config) -> tuple[Figures, Notes]:
         ),
     }
     return figs, notes
+
+
+def _poll_cost(runs: list[dict[str, Any]]) -> str:
+    """The busy polls' CPU time per poll and hit share, both daemons, over the runs."""
+    parts = []
+    for side in ("mas", "rcs"):
+        polls = [x[f"{side}_busy_poll"] for x in runs if x.get(f"{side}_busy_poll")]
+        n = sum(p["polls"] for p in polls)
+        if n:
+            busy = sum(p["busy_ms_per_poll"] * p["polls"] for p in polls) / n
+            hits = 100.0 * sum(p["hits"] for p in polls) / n
+            parts.append(f"{side.upper()} {busy:.2f} ms/poll, {hits:.0f} % caught")
+    return "; busy polls: " + ", ".join(parts) if parts else ""
 
 
 def sim_speed(cfg: Config) -> tuple[Figures, Notes]:

@@ -71,6 +71,20 @@ class DaemonLinkConfig:
             "help": "link lost after this many T_s without a valid datagram",
         },
     )
+    busy_poll_s: float = field(
+        default=0.003,
+        metadata={
+            "ge": 0.0,
+            "le": 0.05,
+            "help": "poll the socket this long at most per cycle where a datagram is due, "
+            "instead of sleeping (lower latency for a little CPU; at most T_s/4); 0 = off",
+        },
+    )
+
+    @property
+    def poll_window_s(self) -> float:
+        """``busy_poll_s``, at most a quarter of T_s (a short cycle keeps most of its time)."""
+        return min(self.busy_poll_s, self.cycle_period_s / 4.0)
 
     def link_config(self) -> LinkConfig:
         """The link timing for this section: heartbeats every T_s (``LinkConfig.for_cycle``)."""

@@ -128,6 +128,7 @@ class SensingCycle:
         # packet has left: its encode, HMAC and sendto are the MAS's compute, not the link's
         sent = loop.time()
         core.packet_left(sent)
+        self.udp.await_answer(sent)  # the answer comes within a millisecond: poll for it
         trace = self.udp.trace
         if trace is not None and core.last_telemetry is not None:
             trace.add("mas_tx", core.last_telemetry.cycle, now, stamped, built, sent)

@@ -174,7 +174,10 @@ class MasDaemon:
         # the socket first: a taken port fails before any device is touched
         listen = parse_listen(cfg.link.listen)
         self.udp = await open_mas_socket(
-            core, listen, blocked=lb.link_blocked if lb is not None else None
+            core,
+            listen,
+            blocked=lb.link_blocked if lb is not None else None,
+            poll_window_s=cfg.link.poll_window_s,
         )
         host, port = self.udp.local_address[:2]
         self.listening = (str(host), int(port))
@@ -421,6 +424,13 @@ class MasDaemon:
 
     # --- the report ------------------------------------------------------------------------------
 
+    def _poll_report(self) -> dict[str, Any] | None:
+        """What polling for the answers caught and cost; None while it is off."""
+        udp = self.udp
+        if udp is None or udp.poll_stats is None:
+            return None
+        return udp.poll_stats.report(udp.poll_window_s)
+
     def totals(self) -> DaemonTotals:
         core, motors, cycle = self.core, self.motors, self.cycle
         assert core is not None and motors is not None and cycle is not None
@@ -465,6 +475,7 @@ class MasDaemon:
             "udp": {
                 "dropped_by_fault_in": self.udp.dropped_in if self.udp else 0,
                 "dropped_by_fault_out": self.udp.dropped_out if self.udp else 0,
+                "busy_poll": self._poll_report(),
             },
             "systemd": {"watchdog_pings": self.notifier.pings, "withheld": self.notifier.withheld},
         }

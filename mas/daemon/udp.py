@@ -9,6 +9,11 @@ never raises, and the adapter also catches anything else so the daemon stays up.
 
 ``blocked`` (loopback mode: the scenario's ``link_drop`` fault) drops every datagram in both
 directions while it returns True, as a cable pulled out would.
+
+With ``poll_window_s`` > 0 (``[link] busy_poll_s``) :meth:`MasLinkAdapter.await_answer`, called
+right after each terrain packet has left, polls the socket until the command answering it has
+arrived or the window closed (protocol.busypoll): the answer is handled microseconds after it
+lands instead of after the event loop's wake-up.
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ import structlog
 
 from mas.core import MasCore
 from protocol import legtrace
+from protocol.busypoll import PollStats, SocketPoller, can_poll
 from protocol.events import Address
 from protocol.link import LinkState
 from protocol.udp import LinkSocketError
@@ -30,9 +36,19 @@ log = structlog.get_logger(__name__)
 
 
 class MasLinkAdapter(asyncio.DatagramProtocol):
-    def __init__(self, core: MasCore, *, blocked: Callable[[], bool] | None = None) -> None:
+    def __init__(
+        self,
+        core: MasCore,
+        *,
+        blocked: Callable[[], bool] | None = None,
+        poll_window_s: float = 0.0,
+    ) -> None:
         self.core = core
         self.blocked = blocked
+        self.poll_window_s = poll_window_s
+        self.poller: SocketPoller | None = None
+        self.poll_stats: PollStats | None = None  # kept after close, for the report
+        self._answers_before = 0
         self._transport: asyncio.DatagramTransport | None = None
         self._loop: asyncio.AbstractEventLoop | None = None
         self._timer: asyncio.TimerHandle | None = None
@@ -52,6 +68,10 @@ class MasLinkAdapter(asyncio.DatagramProtocol):
     def connection_made(self, transport: asyncio.BaseTransport) -> None:
         self._transport = cast(asyncio.DatagramTransport, transport)
         self._loop = asyncio.get_running_loop()
+        if self.poll_window_s > 0.0 and can_poll():
+            self.poller = SocketPoller.for_transport(transport)
+            if self.poller is not None:
+                self.poll_stats = self.poller.stats
 
     def datagram_received(self, data: bytes, addr: Address) -> None:
         if self.blocked is not None and self.blocked():
@@ -84,6 +104,7 @@ class MasLinkAdapter(asyncio.DatagramProtocol):
     def connection_lost(self, exc: Exception | None) -> None:
         self._cancel_timer()
         self._transport = None
+        self._close_poller()
 
     # --- API ---------------------------------------------------------------------------------
 
@@ -110,16 +131,40 @@ class MasLinkAdapter(asyncio.DatagramProtocol):
         self._note_state()
         self._arm_timer()
 
+    def await_answer(self, sent_s: float) -> bool:
+        """Poll for the command answering the terrain packet that left at ``sent_s``, until it
+        came (True) or ``poll_window_s`` after ``sent_s`` (False; the event loop then takes it
+        whenever it comes). Nothing to wait for without a session, or while the link is cut."""
+        poller = self.poller
+        if (
+            poller is None
+            or self.core.link.state is not LinkState.ESTABLISHED
+            or (self.blocked is not None and self.blocked())
+        ):
+            return False
+        self._answers_before = len(self.core.stats.response_ms)
+        return poller.poll(sent_s + self.poll_window_s, self._polled)
+
     def close(self) -> None:
         self._cancel_timer()
         if self._transport is not None:
             self._transport.close()
             self._transport = None
+        self._close_poller()
 
     # --- internals ---------------------------------------------------------------------------
 
     def _now(self) -> float:
         return (self._loop or asyncio.get_running_loop()).time()
+
+    def _polled(self, data: bytes, addr: Address) -> bool:
+        self.datagram_received(data, addr)
+        return len(self.core.stats.response_ms) > self._answers_before
+
+    def _close_poller(self) -> None:
+        if self.poller is not None:
+            self.poller.close()
+            self.poller = None
 
     def _note_state(self) -> None:
         link = self.core.link
@@ -164,11 +209,15 @@ class MasLinkAdapter(asyncio.DatagramProtocol):
 
 
 async def open_mas_socket(
-    core: MasCore, listen: tuple[str, int], *, blocked: Callable[[], bool] | None = None
+    core: MasCore,
+    listen: tuple[str, int],
+    *,
+    blocked: Callable[[], bool] | None = None,
+    poll_window_s: float = 0.0,
 ) -> MasLinkAdapter:
     """Bind the MAS's UDP socket (port 0 = ephemeral). LinkSocketError (exit 2) on failure."""
     loop = asyncio.get_running_loop()
-    adapter = MasLinkAdapter(core, blocked=blocked)
+    adapter = MasLinkAdapter(core, blocked=blocked, poll_window_s=poll_window_s)
     try:
         await loop.create_datagram_endpoint(lambda: adapter, local_addr=listen)
     except OSError as e:

@@ -208,7 +208,11 @@ class RcsRun:
         """Drive until ``stop`` is set, ``duration_s`` after the start, or no link in time."""
         loop = asyncio.get_running_loop()
         self.endpoint = await open_endpoint(
-            self.core, self.peer, before=self._before, after=self._after
+            self.core,
+            self.peer,
+            before=self._before,
+            after=self._after,
+            poll_window_s=self.cfg.link.poll_window_s,
         )
         self.opened_s = self.endpoint.start()
         self._log.info("rcs_connecting", input=self.operator.kind)
@@ -300,5 +304,10 @@ class RcsRun:
             "haptic_cues": self.haptics.cues,
             "socket_errors": ep.socket_errors if ep is not None else 0,
             "internal_errors": ep.internal_errors if ep is not None else 0,
+            "busy_poll": (
+                ep.poll_stats.report(ep.poll_window_s)
+                if ep is not None and ep.poll_stats is not None
+                else None
+            ),
         }
         return out

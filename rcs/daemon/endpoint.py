@@ -5,8 +5,14 @@ It feeds received datagrams and ``loop.time()`` to the core, sends what the core
 timer armed at ``core.get_timer()`` (link timers and the command stream every T_s/2). Before
 every core call it runs ``before(now)``, which sets the operator's intent for that instant, so
 each decision uses the input as it is at that moment; ``after(now)`` runs once the call's
-datagrams are sent (the command answering a terrain packet waits for nothing else). Nothing from the network, and no bug in a
-hook, escapes into the event loop: errors are counted and logged, and the timer is re-armed.
+datagrams are sent (the command answering a terrain packet waits for nothing else). Nothing from
+the network, and no bug in a hook, escapes into the event loop: errors are counted and logged, and
+the timer is re-armed.
+
+With ``poll_window_s`` > 0 (``[link] busy_poll_s``) the endpoint predicts when the next terrain
+packet may arrive first (protocol.arrival, from the cycle numbers and arrival times so far) and
+polls the socket from just before then until it came or the window closed (protocol.busypoll):
+the packet is decided microseconds after it lands, on a CPU that is already awake.
 """
 
 from __future__ import annotations
@@ -18,11 +24,17 @@ from typing import cast
 import structlog
 
 from protocol import legtrace
+from protocol.arrival import ArrivalPredictor
+from protocol.busypoll import PollStats, SocketPoller, can_poll
 from protocol.events import Address
 from protocol.udp import LinkSocketError
 from rcs.core import RcsCore
 
 log = structlog.get_logger(__name__)
+
+# The poll starts this long before the earliest predicted arrival: its own timer wakes late by
+# about the event loop's wake-up (~0.1 ms; more on a busy machine).
+POLL_LEAD_S = 0.0005
 
 
 class RcsEndpoint(asyncio.DatagramProtocol):
@@ -35,11 +47,18 @@ class RcsEndpoint(asyncio.DatagramProtocol):
         *,
         before: Callable[[float], None] | None = None,
         after: Callable[[float], None] | None = None,
+        poll_window_s: float = 0.0,
     ) -> None:
         self.core = core
         self.peer = peer
         self._before = before
         self._after = after
+        self.poll_window_s = poll_window_s
+        self.poller: SocketPoller | None = None
+        self.poll_stats: PollStats | None = None  # kept after close, for the report
+        self.arrivals = ArrivalPredictor(2.0 * core.command_period_s)
+        self._poll: asyncio.TimerHandle | None = None
+        self._received_before = 0
         self._transport: asyncio.DatagramTransport | None = None
         self._loop: asyncio.AbstractEventLoop | None = None
         self._timer: asyncio.TimerHandle | None = None
@@ -55,22 +74,31 @@ class RcsEndpoint(asyncio.DatagramProtocol):
     def connection_made(self, transport: asyncio.BaseTransport) -> None:
         self._transport = cast(asyncio.DatagramTransport, transport)
         self._loop = asyncio.get_running_loop()
+        if self.poll_window_s > 0.0 and can_poll():
+            self.poller = SocketPoller.for_transport(transport)
+            if self.poller is not None:
+                self.poll_stats = self.poller.stats
 
     def datagram_received(self, data: bytes, addr: Address) -> None:
         now = self.now()
         trace = self.trace
-        if trace is None:
-            self._guarded(lambda: self.core.receive_datagram(data, addr, now), now)
-            return
-        before = self.core.stats.telemetry_received
+        stats = self.core.stats
+        before = stats.telemetry_received
         kernel = None
-        if self._transport is not None:
+        if trace is not None and self._transport is not None:
             kernel = trace.kernel_rx_s(self._transport.get_extra_info("socket"))
         self._guarded(lambda: self.core.receive_datagram(data, addr, now), now)
+        if stats.telemetry_received == before:
+            return
         rx = self.core.latest
-        if rx is not None and self.core.stats.telemetry_received > before:
-            t = rx.telemetry
+        if rx is None:
+            return
+        t = rx.telemetry
+        if trace is not None:
             trace.add("rcs_rx", t.cycle, t.mas_time_s, kernel, now, self._t_called, self.now())
+        if self.poller is not None:
+            self.arrivals.observe(t.cycle, now)
+            self._schedule_poll(now)
 
     def error_received(self, exc: Exception) -> None:
         # ICMP port unreachable while the MAS is down: normal, the link times out by itself
@@ -96,9 +124,13 @@ class RcsEndpoint(asyncio.DatagramProtocol):
     def close(self) -> None:
         self.closed = True
         self._cancel_timer()
+        self._cancel_poll()
         if self._transport is not None:
             self._transport.close()
             self._transport = None
+        if self.poller is not None:
+            self.poller.close()
+            self.poller = None
 
     # --- internals ----------------------------------------------------------------------------
 
@@ -119,6 +151,33 @@ class RcsEndpoint(asyncio.DatagramProtocol):
             except Exception:
                 self.internal_errors += 1
                 log.exception("rcs_core_call_failed")
+
+    def _schedule_poll(self, now: float) -> None:
+        """Poll for the next terrain packet from just before it may first arrive."""
+        self._cancel_poll()
+        due = self.arrivals.next_due()
+        if due is None or self._loop is None:
+            return
+        start = due[1] - POLL_LEAD_S
+        if start > now:
+            self._poll = self._loop.call_at(start, self._run_poll, start + self.poll_window_s)
+
+    def _run_poll(self, until: float) -> None:
+        self._poll = None
+        poller = self.poller
+        if poller is None or self.closed:
+            return
+        self._received_before = self.core.stats.telemetry_received
+        poller.poll(until, self._polled)
+
+    def _polled(self, data: bytes, addr: Address) -> bool:
+        self.datagram_received(data, addr)
+        return self.core.stats.telemetry_received > self._received_before
+
+    def _cancel_poll(self) -> None:
+        if self._poll is not None:
+            self._poll.cancel()
+            self._poll = None
 
     def _on_timer(self) -> None:
         self._timer = None
@@ -168,10 +227,11 @@ async def open_endpoint(
     *,
     before: Callable[[float], None] | None = None,
     after: Callable[[float], None] | None = None,
+    poll_window_s: float = 0.0,
 ) -> RcsEndpoint:
     """A connected UDP socket to the MAS at ``peer`` driving ``core`` (not started yet)."""
     loop = asyncio.get_running_loop()
-    ep = RcsEndpoint(core, peer, before=before, after=after)
+    ep = RcsEndpoint(core, peer, before=before, after=after, poll_window_s=poll_window_s)
     try:
         await loop.create_datagram_endpoint(lambda: ep, remote_addr=peer)
     except OSError as e:

@@ -59,6 +59,7 @@ def test_daemon_link_sections_keep_their_keys_and_defaults() -> None:
         "key_file": "/etc/turnover-guard/link.key",
         "cycle_period_s": 0.1,
         "lost_after_cycles": 10,
+        "busy_poll_s": 0.003,
     }
     assert to_mapping(MasLinkConfig()) == {**common, "listen": "0.0.0.0:47800"}
     assert to_mapping(RcsLinkConfig()) == {**common, "peer": "127.0.0.1:47800"}
@@ -67,6 +68,9 @@ def test_daemon_link_sections_keep_their_keys_and_defaults() -> None:
             from_mapping(section, {"cycle_period_s": 0.005})
         with pytest.raises(ConfigError, match="lost_after_cycles"):
             from_mapping(section, {"lost_after_cycles": 1})
+        for bad in (-0.001, 0.06):
+            with pytest.raises(ConfigError, match="busy_poll_s"):
+                from_mapping(section, {"busy_poll_s": bad})
     with pytest.raises(ConfigError, match="peer"):
         from_mapping(MasLinkConfig, {"peer": "1.2.3.4:5"})  # each daemon has only its own address
     with pytest.raises(ConfigError, match="listen"):
@@ -75,6 +79,15 @@ def test_daemon_link_sections_keep_their_keys_and_defaults() -> None:
         RcsLinkConfig, {"cycle_period_s": 0.05, "lost_after_cycles": 4}
     ).link_config()
     assert cfg.lost_after_s == pytest.approx(0.2) and cfg.heartbeat_interval_s == 0.05
+
+
+def test_poll_window_is_busy_poll_s_capped_at_a_quarter_cycle() -> None:
+    """The poll window is busy_poll_s, never more than T_s/4, and 0 turns polling off."""
+    for section in (MasLinkConfig, RcsLinkConfig):
+        assert section().poll_window_s == pytest.approx(0.003)
+        short = from_mapping(section, {"cycle_period_s": 0.008})
+        assert short.poll_window_s == pytest.approx(0.002)
+        assert from_mapping(section, {"busy_poll_s": 0}).poll_window_s == 0.0
 
 
 def test_stats_report_shape() -> None:
