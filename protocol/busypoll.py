@@ -50,6 +50,7 @@ class PollStats:
     misses: int = 0  # the window closed first
     datagrams: int = 0  # everything received while polling, awaited or not
     errors: int = 0
+    skipped: int = 0  # not polled: the datagram could not come within the window
     busy_s: float = 0.0  # CPU time spent polling (wall time inside poll())
 
     def report(self, window_s: float) -> dict[str, Any]:
@@ -61,6 +62,7 @@ class PollStats:
             "misses": self.misses,
             "datagrams": self.datagrams,
             "errors": self.errors,
+            "skipped": self.skipped,
             "busy_ms_per_poll": round(1e3 * self.busy_s / self.polls, 3) if self.polls else 0.0,
         }
 

@@ -134,13 +134,19 @@ class MasLinkAdapter(asyncio.DatagramProtocol):
     def await_answer(self, sent_s: float) -> bool:
         """Poll for the command answering the terrain packet that left at ``sent_s``, until it
         came (True) or ``poll_window_s`` after ``sent_s`` (False; the event loop then takes it
-        whenever it comes). Nothing to wait for without a session, or while the link is cut."""
+        whenever it comes). No poll without a session, while the link is cut, or while the
+        link's round trip is longer than the window (see :func:`answer_can_come`)."""
         poller = self.poller
-        if (
-            poller is None
-            or self.core.link.state is not LinkState.ESTABLISHED
-            or (self.blocked is not None and self.blocked())
+        if poller is None:
+            return False
+        link = self.core.link
+        if not answer_can_come(
+            link.state is LinkState.ESTABLISHED,
+            self.blocked is not None and self.blocked(),
+            link.rtt_smoothed_s,
+            self.poll_window_s,
         ):
+            poller.stats.skipped += 1
             return False
         self._answers_before = len(self.core.stats.response_ms)
         return poller.poll(sent_s + self.poll_window_s, self._polled)
@@ -206,6 +212,13 @@ class MasLinkAdapter(asyncio.DatagramProtocol):
             self._timer.cancel()
         self._timer = None
         self._timer_at = None
+
+
+def answer_can_come(established: bool, blocked: bool, rtt_s: float | None, window_s: float) -> bool:
+    """Whether polling for a terrain packet's answer can pay: a session, the link not cut, and a
+    link whose smoothed round trip fits in the window. On a slower link (a radio hop of several
+    milliseconds) every poll would run its whole window for nothing, so the MAS sleeps instead."""
+    return established and not blocked and (rtt_s is None or rtt_s < window_s)
 
 
 async def open_mas_socket(

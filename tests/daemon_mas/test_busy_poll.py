@@ -6,7 +6,7 @@ import pytest
 
 from mas.config import MasConfig
 from mas.core import MasCore
-from mas.daemon.udp import open_mas_socket
+from mas.daemon.udp import answer_can_come, open_mas_socket
 from protocol.busypoll import can_poll
 
 PSK = bytes(range(32))
@@ -26,7 +26,7 @@ async def test_no_poll_without_a_session_or_while_the_link_is_cut() -> None:
         assert adapter.await_answer(0.0) is False
         cut[0] = True
         assert adapter.await_answer(0.0) is False
-        assert adapter.poll_stats.polls == 0
+        assert adapter.poll_stats.polls == 0 and adapter.poll_stats.skipped == 2
     finally:
         adapter.close()
     assert adapter.poll_stats is not None  # kept for the report
@@ -41,3 +41,20 @@ async def test_a_zero_window_means_no_poller() -> None:
         assert adapter.await_answer(0.0) is False
     finally:
         adapter.close()
+
+
+@pytest.mark.parametrize(
+    ("established", "blocked", "rtt_s", "expected"),
+    [
+        (True, False, None, True),  # no round trip measured yet: try
+        (True, False, 0.0007, True),  # loopback or a wire: well inside 3 ms
+        (True, False, 0.005, False),  # a radio hop of 5 ms: the poll would always miss
+        (False, False, 0.0007, False),  # no session
+        (True, True, 0.0007, False),  # the link is cut (loopback's link_drop fault)
+    ],
+)
+def test_polling_for_the_answer_only_where_it_can_come_in_the_window(
+    established: bool, blocked: bool, rtt_s: float | None, expected: bool
+) -> None:
+    """The MAS polls only with a session, an uncut link and a round trip below the window."""
+    assert answer_can_come(established, blocked, rtt_s, 0.003) is expected
