@@ -32,9 +32,10 @@ from rcs.core import RcsCore
 
 log = structlog.get_logger(__name__)
 
-# The poll starts this long before the earliest predicted arrival: its own timer wakes late by
-# about the event loop's wake-up (~0.1 ms; more on a busy machine).
-POLL_LEAD_S = 0.0005
+# The poll's timer is set this long before the earliest predicted arrival: epoll waits in whole
+# milliseconds (asyncio rounds the timeout up), so the timer fires up to 1 ms late, plus the
+# loop's own wake-up (~0.1-0.2 ms). With 0.5 ms a fifth of the packets came before the poll.
+POLL_LEAD_S = 0.0012
 
 
 class RcsEndpoint(asyncio.DatagramProtocol):
