@@ -108,6 +108,7 @@ class RcsEndpoint(asyncio.DatagramProtocol):
 
     def connection_lost(self, exc: Exception | None) -> None:
         self._cancel_timer()
+        self._cancel_poll()  # the socket is gone: nothing to poll
         self._transport = None
 
     # --- API --------------------------------------------------------------------------------
