@@ -90,6 +90,14 @@ class SocketPoller:
             log.warning("busy polling off: cannot duplicate the socket", error=str(e))
             return None
 
+    @classmethod
+    def for_window(cls, transport: Any, window_s: float) -> SocketPoller | None:
+        """The daemons' poller: on ``transport`` when polling is on (``window_s`` > 0) and can
+        pay (:func:`can_poll`), else None."""
+        if window_s <= 0.0 or not can_poll():
+            return None
+        return cls.for_transport(transport)
+
     def poll(self, until: float, handle: Handler) -> bool:
         """Hand each datagram to ``handle`` until it returns True (then True), or until the clock
         reaches ``until`` (then False). A socket error (e.g. ICMP unreachable on a connected

@@ -27,7 +27,7 @@ import structlog
 
 from mas.core import MasCore
 from protocol import legtrace
-from protocol.busypoll import PollStats, SocketPoller, can_poll
+from protocol.busypoll import PollStats, SocketPoller
 from protocol.events import Address
 from protocol.link import LinkState
 from protocol.udp import LinkSocketError
@@ -68,10 +68,9 @@ class MasLinkAdapter(asyncio.DatagramProtocol):
     def connection_made(self, transport: asyncio.BaseTransport) -> None:
         self._transport = cast(asyncio.DatagramTransport, transport)
         self._loop = asyncio.get_running_loop()
-        if self.poll_window_s > 0.0 and can_poll():
-            self.poller = SocketPoller.for_transport(transport)
-            if self.poller is not None:
-                self.poll_stats = self.poller.stats
+        self.poller = SocketPoller.for_window(transport, self.poll_window_s)
+        if self.poller is not None:
+            self.poll_stats = self.poller.stats
 
     def datagram_received(self, data: bytes, addr: Address) -> None:
         if self.blocked is not None and self.blocked():

@@ -25,7 +25,7 @@ import structlog
 
 from protocol import legtrace
 from protocol.arrival import ArrivalPredictor
-from protocol.busypoll import PollStats, SocketPoller, can_poll
+from protocol.busypoll import PollStats, SocketPoller
 from protocol.events import Address
 from protocol.udp import LinkSocketError
 from rcs.core import RcsCore
@@ -57,7 +57,7 @@ class RcsEndpoint(asyncio.DatagramProtocol):
         self.poll_window_s = poll_window_s
         self.poller: SocketPoller | None = None
         self.poll_stats: PollStats | None = None  # kept after close, for the report
-        self.arrivals = ArrivalPredictor(2.0 * core.command_period_s)
+        self.arrivals = ArrivalPredictor(core.cfg.link.cycle_period_s)  # one packet per T_s
         self._poll: asyncio.TimerHandle | None = None
         self._received_before = 0
         self._transport: asyncio.DatagramTransport | None = None
@@ -75,10 +75,9 @@ class RcsEndpoint(asyncio.DatagramProtocol):
     def connection_made(self, transport: asyncio.BaseTransport) -> None:
         self._transport = cast(asyncio.DatagramTransport, transport)
         self._loop = asyncio.get_running_loop()
-        if self.poll_window_s > 0.0 and can_poll():
-            self.poller = SocketPoller.for_transport(transport)
-            if self.poller is not None:
-                self.poll_stats = self.poller.stats
+        self.poller = SocketPoller.for_window(transport, self.poll_window_s)
+        if self.poller is not None:
+            self.poll_stats = self.poller.stats
 
     def datagram_received(self, data: bytes, addr: Address) -> None:
         now = self.now()

@@ -148,12 +148,25 @@ def test_a_transport_without_a_socket_gives_no_poller() -> None:
     assert SocketPoller.for_transport(NoSocket()) is None
 
 
-def test_polling_needs_two_cpus(monkeypatch: pytest.MonkeyPatch) -> None:
-    """can_poll is False when the process may use one CPU only, True with two."""
-    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0})
-    assert can_poll() is False
-    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1})
-    assert can_poll() is True
+async def test_polling_needs_two_cpus_and_a_window(monkeypatch: pytest.MonkeyPatch) -> None:
+    """can_poll is False when the process may use one CPU only, True with two; the daemons'
+    poller (for_window) exists only with two CPUs and a window above zero."""
+    loop = asyncio.get_running_loop()
+    transport, _ = await loop.create_datagram_endpoint(
+        asyncio.DatagramProtocol, local_addr=("127.0.0.1", 0)
+    )
+    try:
+        monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0})
+        assert can_poll() is False
+        assert SocketPoller.for_window(transport, 0.003) is None
+        monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1})
+        assert can_poll() is True
+        assert SocketPoller.for_window(transport, 0.0) is None
+        poller = SocketPoller.for_window(transport, 0.003)
+        assert poller is not None
+        poller.close()
+    finally:
+        transport.close()
 
 
 def test_the_report_gives_the_cost_per_poll() -> None:
