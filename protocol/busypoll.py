@@ -20,6 +20,7 @@ from __future__ import annotations
 import os
 import socket
 import time
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -50,7 +51,8 @@ class PollStats:
     misses: int = 0  # the window closed first
     datagrams: int = 0  # everything received while polling, awaited or not
     errors: int = 0
-    skipped: int = 0  # not polled: the datagram could not come within the window
+    skipped: int = 0  # not polled: the datagram could not come within the window, or recent
+    # polls mostly missed (PollGate)
     busy_s: float = 0.0  # CPU time spent polling (wall time inside poll())
 
     def report(self, window_s: float) -> dict[str, Any]:
@@ -67,6 +69,43 @@ class PollStats:
         }
 
 
+class PollGate:
+    """Whether the next poll is worth its CPU time, from how the recent ones went (pure).
+
+    While fewer than ``min_share`` of the last ``window`` polls caught their datagram (a jittery
+    radio link, a peer slower than the window), only every ``probe_every``-th chance polls; a
+    probe that catches its datagram resumes polling every time.
+    """
+
+    def __init__(self, window: int = 20, min_share: float = 0.5, probe_every: int = 10) -> None:
+        self._recent: deque[bool] = deque(maxlen=window)
+        self._min_share = min_share
+        self._probe_every = probe_every
+        self._chances = 0
+
+    @property
+    def paying(self) -> bool:
+        """True unless a full window of polls caught less than ``min_share``."""
+        recent = self._recent
+        return len(recent) < (recent.maxlen or 0) or sum(recent) >= self._min_share * len(recent)
+
+    def allow(self) -> bool:
+        """Whether to poll at this chance (counted: every ``probe_every``-th one probes)."""
+        if self.paying:
+            return True
+        self._chances += 1
+        if self._chances >= self._probe_every:
+            self._chances = 0
+            return True
+        return False
+
+    def record(self, caught: bool) -> None:
+        """The outcome of a poll that ran."""
+        if caught and not self.paying:
+            self._recent.clear()  # a probe caught: the datagrams fit in the window again
+        self._recent.append(caught)
+
+
 class SocketPoller:
     """Non-blocking reads of one UDP socket in a tight loop, for a bounded window."""
 
@@ -74,6 +113,7 @@ class SocketPoller:
         self._sock = sock
         self._clock = clock
         self.stats = PollStats()
+        self.gate = PollGate()
 
     @classmethod
     def for_transport(
@@ -101,36 +141,47 @@ class SocketPoller:
     def poll(self, until: float, handle: Handler) -> bool:
         """Hand each datagram to ``handle`` until it returns True (then True), or until the clock
         reaches ``until`` (then False). A socket error (e.g. ICMP unreachable on a connected
-        socket) ends the poll: the event loop takes over again."""
+        socket) ends the poll: the event loop takes over again. While recent polls mostly
+        missed, most calls return False at once (``gate``, counted as ``skipped``)."""
         st = self.stats
+        if not self.gate.allow():
+            st.skipped += 1
+            return False
         st.polls += 1
-        recv, clock, flags = self._sock.recvfrom, self._clock, socket.MSG_DONTWAIT
-        start = clock()
+        start = self._clock()
+        caught = False
         try:
-            while True:
-                try:
-                    data, addr = recv(_MAX_DATAGRAM, flags)
-                except BlockingIOError:
-                    if clock() >= until:
-                        st.misses += 1
-                        return False
-                    continue
-                except OSError as e:
-                    st.errors += 1
-                    log.debug("busy poll socket error", error=str(e))
-                    return False
-                st.datagrams += 1
-                if handle(data, addr):
-                    st.hits += 1
-                    return True
+            caught = self._spin(until, handle)
+            return caught
+        finally:
+            st.busy_s += self._clock() - start
+            self.gate.record(caught)
+
+    def _spin(self, until: float, handle: Handler) -> bool:
+        st = self.stats
+        recv, clock, flags = self._sock.recvfrom, self._clock, socket.MSG_DONTWAIT
+        while True:
+            try:
+                data, addr = recv(_MAX_DATAGRAM, flags)
+            except BlockingIOError:
                 if clock() >= until:
                     st.misses += 1
                     return False
-        finally:
-            st.busy_s += clock() - start
+                continue
+            except OSError as e:
+                st.errors += 1
+                log.debug("busy poll socket error", error=str(e))
+                return False
+            st.datagrams += 1
+            if handle(data, addr):
+                st.hits += 1
+                return True
+            if clock() >= until:
+                st.misses += 1
+                return False
 
     def close(self) -> None:
         self._sock.close()
 
 
-__all__ = ["Handler", "PollStats", "SocketPoller", "can_poll"]
+__all__ = ["Handler", "PollGate", "PollStats", "SocketPoller", "can_poll"]

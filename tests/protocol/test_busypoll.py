@@ -176,3 +176,43 @@ def test_the_report_gives_the_cost_per_poll() -> None:
     assert r["window_ms"] == 3.0 and r["busy_ms_per_poll"] == 1.0
     assert (r["polls"], r["hits"], r["misses"]) == (4, 3, 1)
     assert busypoll.PollStats().report(0.003)["busy_ms_per_poll"] == 0.0
+
+
+def paying(gate: busypoll.PollGate) -> bool:
+    return gate.paying  # read afresh each time (no narrowing across the calls between)
+
+
+def test_the_gate_polls_while_polls_pay_and_probes_once_they_do_not() -> None:
+    """With at least half of the last 20 polls catching, every chance polls; after 20 misses
+    only every 10th chance does, and a probe that catches resumes polling every time."""
+    gate = busypoll.PollGate(window=20, min_share=0.5, probe_every=10)
+    for _ in range(10):
+        assert gate.allow()
+        gate.record(True)
+    for _ in range(10):
+        assert gate.allow()
+        gate.record(False)
+    assert paying(gate)  # 10 of 20 caught
+    assert gate.allow()
+    gate.record(False)  # 9 of 20
+    assert not paying(gate)
+    chances = [gate.allow() for _ in range(20)]
+    assert chances.count(True) == 2 and chances[9] and chances[19]
+    gate.record(True)  # the probe caught
+    assert paying(gate) and all(gate.allow() for _ in range(5))
+
+
+def test_a_poller_whose_polls_miss_stops_spinning(
+    pair: tuple[socket.socket, socket.socket],
+) -> None:
+    """After 20 polls that all ran out (nothing came), most calls return False at once without
+    reading the clock (skipped), so a stream that never fits the window costs no CPU."""
+    rx, _ = pair
+    clock = ScriptedClock()
+    poller = SocketPoller(rx, clock=clock)
+    for _ in range(20):
+        assert poller.poll(clock.t + 0.002, lambda d, a: True) is False
+    reads = clock.reads
+    results = [poller.poll(clock.t + 0.002, lambda d, a: True) for _ in range(9)]
+    assert results == [False] * 9 and clock.reads == reads  # skipped, no spin
+    assert poller.stats.skipped == 9 and poller.stats.polls == 20
