@@ -51,14 +51,16 @@ class PollStats:
     misses: int = 0  # the window closed first
     datagrams: int = 0  # everything received while polling, awaited or not
     errors: int = 0
-    skipped: int = 0  # not polled: the datagram could not come within the window, or recent
-    # polls mostly missed (PollGate)
+    # not polled: nothing could come in the window (the MAS: no session yet, the link cut, a
+    # round trip longer than the window), or recent polls mostly missed (PollGate)
+    skipped: int = 0
     busy_s: float = 0.0  # CPU time spent polling (wall time inside poll())
+    window_s: float = 0.0  # the daemon's window ([link] busy_poll_s, at most T_s/4)
 
-    def report(self, window_s: float) -> dict[str, Any]:
-        """The figures for a daemon's report, with the configured window."""
+    def report(self) -> dict[str, Any]:
+        """The figures for a daemon's report."""
         return {
-            "window_ms": round(window_s * 1e3, 3),
+            "window_ms": round(self.window_s * 1e3, 3),
             "polls": self.polls,
             "hits": self.hits,
             "misses": self.misses,
@@ -116,16 +118,14 @@ class SocketPoller:
         self.gate = PollGate()
 
     @classmethod
-    def for_transport(
-        cls, transport: Any, *, clock: Callable[[], float] = time.monotonic
-    ) -> SocketPoller | None:
+    def for_transport(cls, transport: Any) -> SocketPoller | None:
         """A poller on an asyncio datagram transport's socket (a duplicate descriptor), or None
         when the transport has no socket (a test double) or it cannot be duplicated."""
         ts = transport.get_extra_info("socket")
         if ts is None:
             return None
         try:
-            return cls(socket.socket(fileno=os.dup(ts.fileno())), clock=clock)
+            return cls(socket.socket(fileno=os.dup(ts.fileno())))
         except OSError as e:
             log.warning("busy polling off: cannot duplicate the socket", error=str(e))
             return None
@@ -136,7 +136,10 @@ class SocketPoller:
         pay (:func:`can_poll`), else None."""
         if window_s <= 0.0 or not can_poll():
             return None
-        return cls.for_transport(transport)
+        poller = cls.for_transport(transport)
+        if poller is not None:
+            poller.stats.window_s = window_s
+        return poller
 
     def poll(self, until: float, handle: Handler) -> bool:
         """Hand each datagram to ``handle`` until it returns True (then True), or until the clock

@@ -429,7 +429,7 @@ class MasDaemon:
         udp = self.udp
         if udp is None or udp.poll_stats is None:
             return None
-        return udp.poll_stats.report(udp.poll_window_s)
+        return udp.poll_stats.report()
 
     def totals(self) -> DaemonTotals:
         core, motors, cycle = self.core, self.motors, self.cycle

@@ -305,9 +305,7 @@ class RcsRun:
             "socket_errors": ep.socket_errors if ep is not None else 0,
             "internal_errors": ep.internal_errors if ep is not None else 0,
             "busy_poll": (
-                ep.poll_stats.report(ep.poll_window_s)
-                if ep is not None and ep.poll_stats is not None
-                else None
+                ep.poll_stats.report() if ep is not None and ep.poll_stats is not None else None
             ),
         }
         return out

@@ -163,7 +163,7 @@ async def test_polling_needs_two_cpus_and_a_window(monkeypatch: pytest.MonkeyPat
         assert can_poll() is True
         assert SocketPoller.for_window(transport, 0.0) is None
         poller = SocketPoller.for_window(transport, 0.003)
-        assert poller is not None
+        assert poller is not None and poller.stats.report()["window_ms"] == 3.0
         poller.close()
     finally:
         transport.close()
@@ -171,11 +171,11 @@ async def test_polling_needs_two_cpus_and_a_window(monkeypatch: pytest.MonkeyPat
 
 def test_the_report_gives_the_cost_per_poll() -> None:
     """report() carries the window and the mean busy time per poll in milliseconds."""
-    st = busypoll.PollStats(polls=4, hits=3, misses=1, datagrams=5, busy_s=0.004)
-    r = st.report(0.003)
+    st = busypoll.PollStats(polls=4, hits=3, misses=1, datagrams=5, busy_s=0.004, window_s=0.003)
+    r = st.report()
     assert r["window_ms"] == 3.0 and r["busy_ms_per_poll"] == 1.0
     assert (r["polls"], r["hits"], r["misses"]) == (4, 3, 1)
-    assert busypoll.PollStats().report(0.003)["busy_ms_per_poll"] == 0.0
+    assert busypoll.PollStats().report()["busy_ms_per_poll"] == 0.0
 
 
 def paying(gate: busypoll.PollGate) -> bool:
